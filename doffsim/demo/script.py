@@ -31,12 +31,17 @@ class Target(NamedTuple):
         offset: The point in that frame (3,) [m].
         face: For a site: turn the palm to face along the site's z axis (the
             approach direction into the part), fingers pointing down.
+        frame: For a site: a human body (unprefixed) or ``"stance"`` whose axes
+            the offset is given in, applied at the site's current position;
+            default ``""``, the site's own axes. Two hands holding one rigid
+            part move it consistently when both are sent the same offset so.
     """
 
     kind: str
     name: str
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     face: bool = False
+    frame: str = ""
 
 
 def at_site(
@@ -44,6 +49,17 @@ def at_site(
 ) -> Target:
     """A point at (an offset from) a PPE site, in the site's frame; the palm faces the site."""
     return Target("site", name, offset, face)
+
+
+def from_site(name: str, offset: tuple[float, float, float], frame: str = "torso") -> Target:
+    """The point ``offset`` [m] from a PPE site's current position, in a body's or the stance axes.
+
+    A hand that holds the site moves by ``offset``, whatever the part's
+    orientation: ``from_site("waist_left", (0.3, 0, 0))`` is 0.3 m ahead of
+    the site along the torso's x axis (forward); ``frame="stance"`` gives the
+    offset in the stance frame (x forward, z up from the floor).
+    """
+    return Target("site", name, offset, False, frame)
 
 
 def on_body(name: str, offset: tuple[float, float, float]) -> Target:
@@ -140,7 +156,12 @@ def evaluate_pose(
     if target.kind == "site":
         site = model.site(PPE_PREFIX + target.name).id
         R = data.site_xmat[site].reshape(3, 3)
-        world = data.site_xpos[site] + R @ offset
+        axes = R
+        if target.frame == "stance":
+            axes = T_stance_world[:3, :3].T
+        elif target.frame:
+            axes = data.xmat[model.body(HUMAN_PREFIX + target.frame).id].reshape(3, 3)
+        world = data.site_xpos[site] + axes @ offset
         approach = T_stance_world[:3, :3] @ R[:, 2] if target.face else None
         return T_stance_world[:3, :3] @ world + T_stance_world[:3, 3], approach
     if target.kind == "body":

@@ -10,7 +10,18 @@ from __future__ import annotations
 
 import math
 
-from doffsim.demo.script import Grasp, Move, Release, Step, Wait, at_site, in_stance, on_body
+from doffsim.demo.script import (
+    Grasp,
+    Move,
+    Release,
+    Step,
+    Target,
+    Wait,
+    at_site,
+    from_site,
+    in_stance,
+    on_body,
+)
 from doffsim.errors import unknown_name
 from doffsim.scene import PERSON_BIN_CENTRE
 
@@ -41,6 +52,24 @@ RIGHT_ARM_OVERHEAD = {
     "right_shoulder_rotation": deg(-30),
     "right_elbow_flexion": deg(110),
 }
+
+
+def _both(target) -> dict[str, Target]:
+    """Both hands' targets from ``target(side)``."""
+    return {side: target(side) for side in ("left", "right")}
+
+
+def _arms(**angles: float) -> dict[str, float]:
+    """The same arm joint angles [deg] on both sides, as a posture [rad]."""
+    return {f"{side}_{kind}": deg(v) for side in ("left", "right") for kind, v in angles.items()}
+
+
+def _held(sites: dict[str, str], offset: tuple[float, float, float], frame: str) -> dict:
+    """Both hands moved by the same ``offset`` [m] (in ``frame``'s axes) from the sites they hold.
+
+    Two hands on one rigid part move it without fighting each other.
+    """
+    return {side: from_site(site, offset, frame) for side, site in sites.items()}
 
 
 def _strap_over_the_head(site: str, item: str) -> tuple[Step, ...]:
@@ -98,7 +127,131 @@ def faceshield() -> tuple[Step, ...]:
     return _strap_over_the_head("headband_back", "face shield")
 
 
-SCRIPTS = {"goggles": goggles, "faceshield": faceshield}
+#: Apron (doffsim choices, in the ranges of DOFFING_PROTOCOLS.md): the trunk
+#: leans forward 25 deg (20-30 deg) so that the apron hangs away; the hands
+#: take its sides at the waist with the elbows bent (an IK seed and rest
+#: posture [deg]).
+APRON_LEAN = deg(25)
+APRON_REACH = _arms(shoulder_abduction=20, elbow_flexion=90)
+#: The hands let go of it with the body turned toward the bin (at the
+#: person's right front, 45 deg) [rad], then step back and to the left from
+#: it [m] (out of reach of anything that slides off the bin's rim).
+TOWARD_BIN = math.atan2(PERSON_BIN_CENTRE[1], PERSON_BIN_CENTRE[0])
+STEP_BACK = {"root_x": -0.14, "root_y": 0.14}
+#: How far the held apron goes on toward the bin once the body has turned,
+#: and how much higher [m] (its hem clears the rim), then how far it is
+#: lowered into the bin before the hands let go [m] (the hem inside the bin).
+APRON_OVER_BIN = (0.35, 0.15)
+APRON_INTO_BIN = 0.25
+#: Then the hands push on toward the bin's far side [m], tipping the apron
+#: (its hem in the bin) away from the person before they let go. Without it
+#: ~1 drop in 10 fell back over the near rim onto the feet (42 subjects).
+APRON_TIP = (0.2, 0.0)
+#: Arms hanging a little away from the body [deg]: straight down, the
+#: forearms of broad-hipped subjects already sit 12-16 mm inside the pelvis.
+ARMS_RELAXED = {**ARMS_DOWN, **_arms(shoulder_abduction=5)}
+#: Both arms forward, out of the way of a falling item [deg].
+ARMS_FORWARD = _arms(
+    shoulder_flexion=60,
+    shoulder_abduction=25,
+    shoulder_rotation=0,
+    elbow_flexion=60,
+    wrist_flexion=0,
+    wrist_deviation=0,
+)
+
+
+def _toward_bin(distance: float, up: float) -> tuple[float, float, float]:
+    """An offset [m, stance axes] ``distance`` toward the bin and ``up`` higher."""
+    return (distance * math.cos(TOWARD_BIN), distance * math.sin(TOWARD_BIN), up)
+
+
+def apron() -> tuple[Step, ...]:
+    """Apron: taken at the sides of the waist, pulled forward until both ties give, binned.
+
+    CDC/WHO pinch the neck loop near the shoulders first; doffsim's human
+    cannot (a deviation forced by the model, not a protocol choice): its hand
+    grasp site comes no closer than ~2 cm to the bib's ``neck_left`` and
+    ``neck_right`` sites, 13 cm from the shoulder joint, with the elbow at
+    its 150 deg limit, and in that pose the forearm lies on the rigid bib and
+    presses it with 10-70 N, which breaks the ties before any grasp. So the
+    hands take the apron at the waist ties' level and one forward pull breaks
+    the waist tie and then the neck loop:
+
+    1. Lean forward (the apron hangs away). 2. Both hands take the apron's
+    sides at the waist (``waist_left``, ``waist_right``), approached from
+    the front and outside. 3. Pull it forward, away from the body (the waist
+    tie gives, then the neck loop as the bib is dragged forward), then down.
+    4. Hold it away from the body (the bib and skirt fold about their hinges;
+    rigid panels cannot be rolled into a bundle). 5. Turn to the bin, hold it
+    over it (slowly: the skirt swings on its hinge), lower it in and tip it
+    away from the body (so that it falls into the bin, not back out toward
+    the feet), let go. 6. Arms out of its way and a step back from the bin;
+    turn back (the person ends a step back and to the left of where they
+    stood); arms down, a little away from the hips.
+    """
+    sites = {"left": "waist_left", "right": "waist_right"}
+    return (
+        Move({}, {"lumbar_flexion": APRON_LEAN}, 1.0, "lean forward"),
+        Move(
+            _both(lambda side: at_site(sites[side], (0.0, 0.0, -0.08), face=False)),
+            APRON_REACH,
+            0.8,
+            "hands to the sides of the apron at the waist",
+            seed=APRON_REACH,
+        ),
+        Move(
+            _both(lambda side: at_site(sites[side], (0.0, 0.0, -0.01), face=False)),
+            APRON_REACH,
+            0.5,
+            "take the apron at the waist",
+            seed=APRON_REACH,
+        ),
+        Grasp("left", sites["left"]),
+        Grasp("right", sites["right"]),
+        Move(
+            _held(sites, (0.20, 0.0, 0.0), "torso"),
+            {},
+            1.0,
+            "pull it forward, away from the body: the ties give",
+        ),
+        Move(_held(sites, (0.08, 0.0, -0.15), "torso"), {}, 0.8, "pull forward and down"),
+        Move(
+            _held(sites, (0.10, 0.0, 0.20), "stance"),
+            {"lumbar_flexion": deg(10)},
+            0.8,
+            "hold it forward, away from the body",
+        ),
+        Move({}, {"root_yaw": TOWARD_BIN, "lumbar_flexion": deg(15)}, 1.2, "turn to the bin"),
+        Move(_held(sites, _toward_bin(*APRON_OVER_BIN), "stance"), {}, 1.5, "hold it over the bin"),
+        Move(
+            _held(sites, (0.0, 0.0, -APRON_INTO_BIN), "stance"),
+            {"lumbar_flexion": deg(25)},
+            1.0,
+            "lower it into the bin",
+        ),
+        Move(_held(sites, _toward_bin(*APRON_TIP), "stance"), {}, 0.6, "tip it away"),
+        Release("left"),
+        Release("right"),
+        Move(
+            {}, {**ARMS_FORWARD, **STEP_BACK}, 0.6, "hands out of its way, step back from the bin"
+        ),
+        Wait(0.3, "let it fall"),
+        Move(
+            {},
+            {
+                **_arms(shoulder_flexion=30, shoulder_abduction=25),
+                "root_yaw": 0.0,
+                "lumbar_flexion": 0.0,
+            },
+            1.0,
+            "turn back",
+        ),
+        Move({}, ARMS_RELAXED, 0.8, "arms down"),
+    )
+
+
+SCRIPTS = {"goggles": goggles, "faceshield": faceshield, "apron": apron}
 
 
 def script_for(task: str) -> tuple[Step, ...]:
