@@ -1,24 +1,52 @@
 """Speed figures of doffsim, printed as `name: value` and written to results.json.
 
 Ratios are measured in one process against a baseline run side by side (the
-machines are noisy); nothing here is a pass/fail test.
+machines are noisy); nothing here is a pass/fail test. The figures (issue 8;
+targets for 2 cores in brackets):
 
-    python benchmarks/run.py
+    rollout_efficiency        candidate evaluations/s × steps per candidate ÷ raw
+                              ``mujoco.rollout`` steps/s, same planning model and threads [≥ 0.7]
+    stance_search_speedup     brute-force exact IK time ÷ doffsim's map-pruned search, full
+                              default grid, 60-waypoint goggles transfer [≥ 50]
+    stance_search_agreement   fraction of stances with the same status [≥ 0.99]
+    plan_seconds_median       demonstration → chosen plan (``doffsim plan`` defaults), median
+                              over the items with a script [≤ 5 s]
+    study_seconds             default study, 10 subjects × 5 items, no recording [≤ 180 s]
+                              (``--study``)
+    study_scaling_10_to_40    the same with 40 subjects ÷ 10 subjects [≤ 4.4] (``--scaling``)
+    optimizer_vs_slsqp        doffsim's CEM time to reach the cost SLSQP reaches on the same
+                              transfer problem ÷ SLSQP's time [≤ 0.2]
+    ik_iterations_per_second  mink + daqp, one arm and two arms (reference)
+
+    python benchmarks/run.py [--study] [--scaling] [--skip-stance-search]
+
+Figures not measured in a run keep their last value in results.json.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
+import os
+import statistics
+import sys
+import tempfile
 import time
 from pathlib import Path
 
 import mujoco
 import numpy as np
 from mujoco import rollout
+from scipy import optimize as scipy_optimize
 
 import doffsim
 from doffsim.paths import baxter_mjcf_dir
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results.json"
+THREADS = 2  #: Rollout threads (the 2-core machines the targets are for).
+SUBJECT = "p50-female"
 
 
 def _best_of(fn, repeats: int = 3) -> float:
@@ -31,6 +59,12 @@ def _timed(fn) -> float:
     return time.perf_counter() - start
 
 
+def _show(name: str, value) -> None:
+    if isinstance(value, float):
+        value = f"{value:.4g}"
+    print(f"{name}: {value}", flush=True)
+
+
 def _loop_rate(model: mujoco.MjModel, data: mujoco.MjData, steps: int = 2000) -> float:
     def run() -> None:
         for _ in range(steps):
@@ -39,44 +73,183 @@ def _loop_rate(model: mujoco.MjModel, data: mujoco.MjData, steps: int = 2000) ->
     return steps / _best_of(run)
 
 
-def _rollout_rate(model: mujoco.MjModel, data: mujoco.MjData, threads: int = 2) -> float:
-    nbatch, nstep = 32, 500
-    state = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
-    mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+def _raw_rollout_rate(model: mujoco.MjModel, state: np.ndarray, ctrl: np.ndarray,
+                      nbatch: int, nstep: int, threads: int = THREADS) -> float:
+    """Steps per second of bare ``mujoco.rollout`` from one state, constant controls."""
     states = np.tile(state, (nbatch, 1))
-    control = np.tile(data.ctrl, (nbatch, nstep, 1))
+    control = np.tile(ctrl, (nbatch, nstep, 1))
     datas = [mujoco.MjData(model) for _ in range(threads)]
     with rollout.Rollout(nthread=threads) as runner:
         seconds = _best_of(lambda: runner.rollout(model, datas, states, control))
     return nbatch * nstep / seconds
 
 
-def main() -> None:
-    """Measures and prints the figures."""
-    results: dict[str, float] = {}
-    results["scene_build_seconds"] = _best_of(
-        lambda: doffsim.build_scene("p50-female", (0.8, 0.0, math.pi))
-    )
-    model, handle = doffsim.build_scene("p50-female", (0.8, 0.0, math.pi))
+def scene_figures(put) -> None:
+    """Scene build and stepping rates (full scene against the robot alone)."""
+    put("scene_build_seconds", _best_of(lambda: doffsim.build_scene(SUBJECT, (0.8, 0.0, math.pi))))
+    model, handle = doffsim.build_scene(SUBJECT, (0.8, 0.0, math.pi))
     data = mujoco.MjData(model)
     handle.reset(model, data)
     robot = mujoco.MjModel.from_xml_path(str(baxter_mjcf_dir() / "scene.xml"))
     robot_data = mujoco.MjData(robot)
     mujoco.mj_resetDataKeyframe(robot, robot_data, robot.key("home").id)
+    robot_rate, scene_rate = _loop_rate(robot, robot_data), _loop_rate(model, data)
+    put("robot_only_steps_per_second", robot_rate)
+    put("scene_steps_per_second", scene_rate)
+    put("scene_vs_robot_only_step_ratio", scene_rate / robot_rate)
+    from doffsim.optimize.rollout import full_physics_state
 
-    results["robot_only_steps_per_second"] = _loop_rate(robot, robot_data)
-    results["scene_steps_per_second"] = _loop_rate(model, data)
-    results["scene_vs_robot_only_step_ratio"] = (
-        results["scene_steps_per_second"] / results["robot_only_steps_per_second"]
-    )
-    results["scene_rollout_steps_per_second_2_threads"] = _rollout_rate(model, data)
-    results["scene_rollout_vs_loop_ratio"] = (
-        results["scene_rollout_steps_per_second_2_threads"] / results["scene_steps_per_second"]
-    )
-    for name, value in results.items():
-        print(f"{name}: {value:.4g}")
-    out = Path(__file__).with_name("results.json")
-    out.write_text(json.dumps(results, indent=2) + "\n")
+    state = full_physics_state(model, data)
+    rate = _raw_rollout_rate(model, state, data.ctrl.copy(), 32, 500)
+    put(f"scene_rollout_steps_per_second_{THREADS}_threads", rate)
+    put("scene_rollout_vs_loop_ratio", rate / scene_rate)
+
+
+def ik_figures(put) -> None:
+    """mink + daqp iterations per second, one arm and the paired two-arm solve."""
+    from doffsim.ik import ArmIK
+
+    ik = ArmIK({"left": "gripper", "right": "gripper"})
+    far = np.eye(4)
+    far[:3, 3] = (3.0, -1.0, 2.0)  # out of reach: every call runs its whole budget
+    iterations = 200
+
+    def one() -> None:
+        result = ik.solve("right", far, max_iterations=iterations)
+        assert result.iterations == iterations
+
+    put("ik_iterations_per_second_one_arm", iterations / _best_of(one))
+    q0 = {arm: ik.home[ik._qpos[arm]] for arm in ("left", "right")}
+    apart = np.eye(4)
+    apart[:3, 3] = (0.0, 0.4, 0.0)
+    put("ik_iterations_per_second_two_arms",
+        iterations / _best_of(lambda: ik.solve_pair("right", far, apart, q0, iterations)))
+
+
+def _transfer_setup():
+    from doffsim.demo.generate import generate_demonstration
+    from doffsim.demo.subjects import subject_from_name
+    from doffsim.pipelines.transfer import build_transfer
+    from doffsim.process import process_demonstration
+
+    demo = generate_demonstration("goggles", subject_from_name(SUBJECT))
+    return build_transfer(demo, process_demonstration(demo)[0])
+
+
+def optimizer_figures(put) -> None:
+    """Rollout efficiency of candidate scoring, and CEM against SLSQP on one transfer problem."""
+    from doffsim.optimize import solve_cem
+    from doffsim.optimize.rollout import RolloutEvaluator
+    from doffsim.pipelines.planning_model import STEPS_PER_FRAME
+    from doffsim.pipelines.transfer import build_transfer_problem
+
+    setup = _transfer_setup()
+    planning = setup.planning
+    with RolloutEvaluator(planning.model, THREADS) as evaluator:
+        problem = build_transfer_problem(setup, evaluator)
+        rng = np.random.default_rng(0)
+        batch = 32
+        theta = rng.standard_normal((batch, problem.n_params)) * problem.std[None]
+        evaluate = _best_of(lambda: problem.evaluate(theta))
+        steps = problem.n_frames * STEPS_PER_FRAME
+        raw = _raw_rollout_rate(planning.model, planning.state0, planning.ctrl0, batch, steps)
+        put("candidate_evaluations_per_second", batch / evaluate)
+        put("steps_per_candidate", steps)
+        put("raw_rollout_steps_per_second", raw)
+        put("rollout_efficiency", batch / evaluate * steps / raw)
+
+        # SLSQP with forward-difference gradients, all perturbations scored in one batch.
+        def total(th: np.ndarray) -> np.ndarray:
+            return problem.evaluate(th)[1].total
+
+        h = 1e-4
+        cache = {}
+
+        def fun_and_grad(x: np.ndarray):
+            key = x.tobytes()
+            if key not in cache:
+                costs = total(np.vstack([x, x + h * np.eye(x.size)]))
+                cache.clear()
+                cache[key] = (float(costs[0]), (costs[1:] - costs[0]) / h)
+            return cache[key]
+
+        x0 = np.zeros(problem.n_params)
+        start = time.perf_counter()
+        result = scipy_optimize.minimize(
+            lambda x: fun_and_grad(x)[0], x0, jac=lambda x: fun_and_grad(x)[1],
+            method="SLSQP", options={"maxiter": 50})
+        slsqp_s = time.perf_counter() - start
+        slsqp_cost = float(total(result.x[None])[0])
+        put("slsqp_cost", slsqp_cost)
+        put("slsqp_seconds", slsqp_s)
+        put("slsqp_iterations", int(result.nit))
+        start = time.perf_counter()
+        cem = solve_cem(problem, population=32, iterations=60, seed=0,
+                        callback=lambda record, _: record.best_cost <= slsqp_cost)
+        cem_s = time.perf_counter() - start
+        reached = [r.wall_time for r in cem.history if r.best_cost <= slsqp_cost]
+        put("cem_cost", float(cem.cost))
+        put("cem_seconds_to_slsqp_cost", reached[0] if reached else float("inf"))
+        put("cem_seconds", cem_s)
+        put("optimizer_vs_slsqp", (reached[0] if reached else float("inf")) / slsqp_s)
+        put("cem_cost_vs_slsqp_cost", float(cem.cost) / slsqp_cost)
+
+
+def plan_figures(put) -> None:
+    """Demonstration → chosen plan for every scripted item (``doffsim plan`` defaults)."""
+    from doffsim.demo.generate import generate_demonstration
+    from doffsim.demo.scripts import SCRIPTS
+    from doffsim.demo.subjects import subject_from_name
+    from doffsim.planner import PlannerSettings, plan_demonstration
+
+    seconds = {}
+    for task in SCRIPTS:
+        demo = generate_demonstration(task, subject_from_name(SUBJECT))
+        seconds[task] = _timed(lambda demo=demo: plan_demonstration(
+            demo, PlannerSettings(nthread=THREADS), show=lambda _: None))
+        put(f"plan_seconds_{task}", seconds[task])
+    put("plan_seconds_median", statistics.median(seconds.values()))
+
+
+def _study_seconds(subjects: int) -> float:
+    config = doffsim.StudyConfig(subjects=subjects, record=False)
+    with tempfile.TemporaryDirectory() as out:
+        return _timed(lambda: doffsim.run_study(config, out, jobs=os.cpu_count() or 1))
+
+
+def main() -> None:
+    """Measures, prints and stores the figures."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--study", action="store_true", help="time the default study (minutes)")
+    parser.add_argument("--scaling", action="store_true",
+                        help="also time a 40-subject study (implies --study; tens of minutes)")
+    parser.add_argument("--skip-stance-search", action="store_true",
+                        help="leave out the brute-force stance search (minutes)")
+    args = parser.parse_args()
+    results = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+
+    def put(name: str, value) -> None:
+        results[name] = value
+        _show(name, value)
+
+    put("cpu_count", os.cpu_count())
+    scene_figures(put)
+    ik_figures(put)
+    optimizer_figures(put)
+    plan_figures(put)
+    if not args.skip_stance_search:
+        sys.path.insert(0, str(HERE))
+        import stance_search
+
+        stance_search.figures(show=put)
+    if args.study or args.scaling:
+        ten = _study_seconds(10)
+        put("study_seconds", ten)
+        if args.scaling:
+            put("study_scaling_10_to_40", _study_seconds(40) / ten)
+    tmp = RESULTS.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(results, indent=2, default=str) + "\n")
+    tmp.replace(RESULTS)
 
 
 if __name__ == "__main__":

@@ -54,7 +54,8 @@ def _print(name: str, value) -> None:
     print(f"{name}: {value}", flush=True)
 
 
-def _compare(name: str, targets, grid, tools, reach_map, ik, plot_dir: Path | None) -> None:
+def compare(name: str, targets, grid, tools, reach_map, ik, plot_dir: Path | None = None) -> dict:
+    """doffsim's search against brute force on one motion: ``name_<figure>`` -> value."""
     runs = []
     fast = None
     for _ in range(2):
@@ -67,33 +68,40 @@ def _compare(name: str, targets, grid, tools, reach_map, ik, plot_dir: Path | No
     start = time.perf_counter()
     again = search_stances(targets, grid, tools, reach_map, ik=ik)
     runs.append(time.perf_counter() - start)
-    assert np.array_equal(again.status, fast.status)  # deterministic
+    if not np.array_equal(again.status, fast.status):
+        raise RuntimeError("the stance search is not deterministic")
     doffsim = min(runs)
-    _print(f"{name}_speedup", brute / doffsim)
-    _print(f"{name}_agreement", float(np.mean(fast.status == slow.status)))
-    _print(
-        f"{name}_feasible_agreement",
-        float(np.mean((fast.status == FEASIBLE) == (slow.status == FEASIBLE))),
-    )
-    _print(f"{name}_doffsim_s", doffsim)
-    _print(f"{name}_brute_force_s", brute)
-    _print(f"{name}_ik_iteration_ratio", slow.ik_iterations / max(fast.ik_iterations, 1))
-    _print(f"{name}_map_pruned_fraction", float(fast.pruned.mean()))
-    # The map must never reject a stance exact IK accepts.
-    _print(f"{name}_map_false_rejections", int(np.sum(fast.pruned & (slow.status == FEASIBLE))))
-    counts = collections.Counter(str(s) for s in slow.status)
-    _print(f"{name}_statuses_brute_force", dict(sorted(counts.items())))
-    counts = collections.Counter(str(s) for s in fast.status)
-    _print(f"{name}_statuses_doffsim", dict(sorted(counts.items())))
-    _print(f"{name}_chosen", fast.chosen_stance)
+    out = {
+        f"{name}_speedup": brute / doffsim,
+        f"{name}_agreement": float(np.mean(fast.status == slow.status)),
+        f"{name}_feasible_agreement": float(
+            np.mean((fast.status == FEASIBLE) == (slow.status == FEASIBLE))),
+        f"{name}_doffsim_s": doffsim,
+        f"{name}_brute_force_s": brute,
+        f"{name}_ik_iteration_ratio": slow.ik_iterations / max(fast.ik_iterations, 1),
+        f"{name}_map_pruned_fraction": float(fast.pruned.mean()),
+        # The map must never reject a stance exact IK accepts.
+        f"{name}_map_false_rejections": int(np.sum(fast.pruned & (slow.status == FEASIBLE))),
+        f"{name}_feasible_stances": int(np.sum(slow.status == FEASIBLE)),
+        f"{name}_statuses_brute_force": dict(sorted(
+            collections.Counter(str(s) for s in slow.status).items())),
+        f"{name}_statuses_doffsim": dict(sorted(
+            collections.Counter(str(s) for s in fast.status).items())),
+        f"{name}_chosen": None if fast.chosen_stance is None else tuple(
+            float(v) for v in fast.chosen_stance),
+    }
     if plot_dir is not None:
         plot_stance_grid(fast, plot_dir / f"{name}.png")
+    return out
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--plot", type=Path, default=None, help="folder for the grid plots")
-    args = parser.parse_args()
+def figures(plot_dir: Path | None = None, show=_print) -> dict:
+    """Every figure of this benchmark (``show`` prints each as it is measured)."""
+    results = {}
+
+    def put(name, value):
+        results[name] = value
+        show(name, value)
 
     tools = TASK_TOOLS[TASK]
     subject = Subject("p50-female", Anthropometry.from_percentile(50, "female"))
@@ -106,28 +114,35 @@ def main() -> None:
         {arm: T[: processed.changepoint + 1] for arm, T in targets.items()}, WAYPOINTS
     )
     grid = default_grid()
-    _print("stance_search_grid_stances", len(grid))
-    _print("stance_search_waypoints", len(full["right"]))
+    put("stance_search_grid_stances", len(grid))
+    put("stance_search_waypoints", len(next(iter(full.values()))))
 
     start = time.perf_counter()
     reach_map = build_reachability_map(tools, arms=tuple(full))
-    _print("reachability_map_s", time.perf_counter() - start)
-    _print("reachability_map_settings", DEFAULT_SETTINGS)
+    put("reachability_map_s", time.perf_counter() - start)
+    put("reachability_map_settings", dict(DEFAULT_SETTINGS._asdict())
+        if hasattr(DEFAULT_SETTINGS, "_asdict") else str(DEFAULT_SETTINGS))
     rng = np.random.default_rng(2024)
     for arm, kin in robot_kinematics(tools).items():
         if arm not in full:
             continue
         q = kin.limits[:, 0] + (kin.limits[:, 1] - kin.limits[:, 0]) * rng.random((200_000, 7))
-        _print(
-            f"reachability_map_miss_rate_{arm}",
-            float(1.0 - reach_map.reachable(arm, kin.fk(q)).mean()),
-        )
+        put(f"reachability_map_miss_rate_{arm}",
+            float(1.0 - reach_map.reachable(arm, kin.fk(q)).mean()))
 
     ik = ArmIK(tools)
-    if args.plot is not None:
-        args.plot.mkdir(parents=True, exist_ok=True)
-    _compare("stance_search", full, grid, tools, reach_map, ik, args.plot)
-    _compare("stance_search_removal", removal, grid, tools, reach_map, ik, args.plot)
+    if plot_dir is not None:
+        plot_dir.mkdir(parents=True, exist_ok=True)
+    for name, motion in (("stance_search", full), ("stance_search_removal", removal)):
+        for key, value in compare(name, motion, grid, tools, reach_map, ik, plot_dir).items():
+            put(key, value)
+    return results
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--plot", type=Path, default=None, help="folder for the grid plots")
+    figures(parser.parse_args().plot)
 
 
 if __name__ == "__main__":

@@ -222,14 +222,16 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     import os
 
     jobs = args.jobs if args.jobs is not None else max(1, os.cpu_count() or 1)
-    scores = run_study(config, out, jobs=jobs, resume=args.resume, progress=progress)
+    scores = run_study(config, out, jobs=jobs, resume=args.resume, progress=progress,
+                       video=args.video)
     for line in summary_lines(read_scores(scores), config.tasks):
         print(line)
     failures = out / "failures.txt"
     if failures.exists():
         print(f"some units failed: see {failures}")
     print(f"wrote {scores}, {out / 'table.md'}, {out / 'hands_to_face.png'}, "
-          f"{out / 'effort.png'}" + ("" if args.no_record else ", one .rrd per item"))
+          f"{out / 'effort.png'}" + ("" if args.no_record else ", one .rrd per item")
+          + (f", {out / 'videos'}/<item>.mp4" if args.video else ""))
     return 1 if failures.exists() else 0
 
 
@@ -348,6 +350,9 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.add_argument("--population", type=int, default=16, help="CEM population (16)")
     experiment.add_argument("--iterations", type=int, default=4, help="CEM iterations (4)")
     experiment.add_argument("--no-record", action="store_true", help="skip Rerun recordings")
+    experiment.add_argument("--video", action="store_true",
+                            help="also render videos/<item>.mp4: the first subject, unassisted "
+                                 "and assisted side by side (about a minute per item)")
     experiment.add_argument("--resume", action="store_true",
                             help="continue a killed run in --out, skipping finished units")
     experiment.set_defaults(run=_cmd_experiment)

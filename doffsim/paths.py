@@ -7,6 +7,7 @@ import functools
 import importlib.resources
 import os
 import secrets
+from collections.abc import Callable
 from pathlib import Path
 
 from doffsim.errors import DoffsimError
@@ -62,6 +63,24 @@ def write_text_atomically(path: str | os.PathLike[str], text: str) -> Path:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+    return path
+
+
+def write_atomically(path: str | os.PathLike[str], write: Callable[[Path], None]) -> Path:
+    """Lets ``write(tmp)`` fill a temporary file, then moves it over ``path``.
+
+    The temporary file sits in the same folder and keeps ``path``'s suffix
+    (writers such as ffmpeg choose the format by it); it is removed if
+    ``write`` fails, so ``path`` is either the old file or the complete new one.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.{secrets.token_hex(6)}.tmp{path.suffix}")
+    try:
+        write(tmp)
         os.replace(tmp, path)
     finally:
         with contextlib.suppress(FileNotFoundError):

@@ -25,6 +25,7 @@ import json
 import math
 import os
 import secrets
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -164,8 +165,13 @@ def unassisted_scores(demo, eps_d: float, eps_e: float) -> dict[str, float]:
     }
 
 
-def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None) -> list[dict]:
-    """Every condition of one subject and item: the rows of ``scores.csv``."""
+def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None,
+             videos: Path | None = None) -> list[dict]:
+    """Every condition of one subject and item: the rows of ``scores.csv``.
+
+    With ``videos``, the first subject's unassisted demonstration and chosen
+    assisted execution are also rendered side by side to ``videos/<item>.mp4``.
+    """
     from doffsim.demo.generate import generate_demonstration
     from doffsim.demo.subjects import simulated_subjects
     from doffsim.planner import PlannerSettings, plan_segment
@@ -230,6 +236,9 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
                                               float(r["lambda"]),
                                               float(r["score"]) if r["score"] else math.inf))
         rows.append({**chosen, "condition": "assisted"})
+        if videos is not None and index == 0:
+            _write_video(videos / f"{task}.mp4", demo, chosen["variant"],
+                         best[chosen["variant"]][2])
     else:
         rows.append(_row(task, name, "assisted", "", feasible="false",
                          note="no assisted variant produced a plan"))
@@ -303,6 +312,16 @@ def _record_demo(path: Path, demo, processed, eps_d: float) -> None:
     markers["segments"] = ([seg_t[i] for i in order], [seg_l[i] for i in order])
     record_condition(path, model, handle, demo.times, qpos, eps_d=eps_d, markers=markers,
                      stance=demo.stance, part_poses=(bodies, demo.part_poses))
+
+
+def _write_video(path: Path, demo, variant: str, execution) -> None:
+    from doffsim.video import demonstration_clip, execution_clip, write_side_by_side
+
+    try:
+        write_side_by_side(path, [demonstration_clip(demo, f"{demo.task}: unassisted"),
+                                  execution_clip(execution, f"assisted ({variant})")])
+    except DoffsimError as exc:  # a missing GL context must not cost the scores
+        print(f"doffsim: no video for {demo.task}: {exc}", file=sys.stderr)
 
 
 # Files ------------------------------------------------------------------------------
@@ -379,9 +398,9 @@ def _check_config(out: Path, config: StudyConfig, resume: bool) -> None:
 
 
 def _work(args: tuple) -> tuple[str, str, list[dict] | str]:
-    config, task, index, name, recordings = args
+    config, task, index, name, recordings, videos = args
     try:
-        return task, name, run_unit(config, task, index, recordings)
+        return task, name, run_unit(config, task, index, recordings, videos)
     except DoffsimError as exc:
         return task, name, f"{type(exc).__name__}: {exc}"
 
@@ -392,6 +411,7 @@ def run_study(
     jobs: int = 1,
     resume: bool = False,
     progress: Callable | None = None,
+    video: bool = False,
 ) -> Path:
     """Runs (or resumes) a study; returns ``<out>/scores.csv``.
 
@@ -402,6 +422,8 @@ def run_study(
         resume: Skip the units already written under ``out``.
         progress: ``progress(total, initial)`` -> an object with ``update(n)``
             and ``close()`` (e.g. ``tqdm``), or None.
+        video: Also render ``videos/<item>.mp4`` per item (the first subject,
+            unassisted and the chosen assisted variant side by side).
 
     Raises:
         InvalidValueError: For a folder holding another study, or bad ``jobs``.
@@ -423,7 +445,8 @@ def run_study(
         raise InvalidValueError(f"cannot write the study's results to {out}: {exc}") from exc
     _check_config(out, config, resume)
     names = [s.name for s in simulated_subjects(config.subjects, config.seed)]
-    todo = [(config, task, i, name, recordings) for task in config.tasks
+    videos = out / "videos" if video else None
+    todo = [(config, task, i, name, recordings, videos) for task in config.tasks
             for i, name in enumerate(names) if not unit_path(out, task, name).exists()]
     total = len(config.tasks) * len(names)
     bar = progress(total, total - len(todo)) if progress else None

@@ -69,7 +69,7 @@ from doffsim.metrics.hands_to_face import DEFAULT_EPS_D, HANDS_TO_FACE_RATE_HZ
 from doffsim.optimize import OffsetSpline, OptimizationResult, build_problem, solve_cem
 from doffsim.optimize.rollout import RolloutEvaluator
 from doffsim.pipelines.approach import PathCheck, approach_trajectory, descends
-from doffsim.pipelines.capsules import point_capsule_distance
+from doffsim.pipelines.capsules import nearest_capsule_distance
 from doffsim.pipelines.planning_model import (
     STEPS_PER_FRAME,
     PlanningModel,
@@ -945,7 +945,7 @@ class _SupportCost:
         a, b = a[..., ub, :], b[..., ub, :]
         s = np.linspace(0.0, 1.0, CAPSULE_SAMPLES)[:, None, None]
         points = a[..., None, :, :] + s * (b - a)[..., None, :, :]  # (..., k, m, 3)
-        d = point_capsule_distance(points, self.setup.planning.static["robot"]).min(axis=-1)
+        d = nearest_capsule_distance(points, self.setup.planning.static["robot"])
         return d.min(axis=-2) - radius
 
     def _item_distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:

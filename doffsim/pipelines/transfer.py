@@ -40,10 +40,16 @@ from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX
 from doffsim.ik import ArmIK
 from doffsim.metrics.legibility import legibility
-from doffsim.optimize import OffsetSpline, OptimizationResult, build_problem, solve_cem
+from doffsim.optimize import (
+    OffsetSpline,
+    OptimizationResult,
+    ShootingProblem,
+    build_problem,
+    solve_cem,
+)
 from doffsim.optimize.rollout import RolloutEvaluator
 from doffsim.pipelines.approach import PathCheck, approach_trajectory, joint_move
-from doffsim.pipelines.capsules import point_capsule_distance
+from doffsim.pipelines.capsules import nearest_capsule_distance
 from doffsim.pipelines.planning_model import (
     CARRIED,
     STEPS_PER_FRAME,
@@ -589,15 +595,15 @@ class _TransferCost:
         a, b2, r = geom_capsules_from_sensors(setup.planning, sub, setup.planning.robot_geoms)
         points = np.concatenate([a, b2], axis=-2)  # (batch, n/k, 2m, 3)
         radius = np.concatenate([r, r])
-        d = point_capsule_distance(points, self.upper_body) - radius[:, None]
-        gap = np.maximum(CLEARANCE - d.min(axis=(-1, -2)), 0.0)
+        d = nearest_capsule_distance(points, self.upper_body) - radius
+        gap = np.maximum(CLEARANCE - d.min(axis=-1), 0.0)
         clearance = (gap**2).mean(axis=1)
         # The held part must not sink into the head (it starts touching it).
         ia, ib, ir = geom_capsules_from_sensors(setup.planning, sub, setup.planning.item_geoms)
         item_points = np.concatenate([ia, 0.5 * (ia + ib), ib], axis=-2)
         item_radius = np.concatenate([ir, ir, ir])
-        di = point_capsule_distance(item_points, self.head) - item_radius[:, None]
-        sink = np.maximum(-0.005 - di.min(axis=(-1, -2)), 0.0)
+        di = nearest_capsule_distance(item_points, self.head) - item_radius
+        sink = np.maximum(-0.005 - di.min(axis=-1), 0.0)
         part_head = (sink**2).mean(axis=1)
         # Two-arm closure: the tools' relative pose stays as it was at frame 0.
         closure = np.zeros(batch)
@@ -688,6 +694,28 @@ def _closed(setup: TransferSetup, q: np.ndarray) -> np.ndarray:
     return out
 
 
+def build_transfer_problem(setup: TransferSetup, evaluator: RolloutEvaluator,
+                           knots: int = 8) -> ShootingProblem:
+    """The shooting problem of a built transfer, without solving it.
+
+    Its decision variables are spline knots of the part's 6-D offset from
+    the demonstrated motion (``setup.fixed`` frames pinned); its cost rolls
+    the candidates out in ``evaluator`` (the planning model) and weighs the
+    terms of :data:`WEIGHTS`. ``problem.cost_fn.joints(trajectories)`` maps
+    offsets to the robot's joint trajectories.
+
+    Args:
+        setup: From :func:`build_transfer`.
+        evaluator: An open rollout evaluator on ``setup.planning.model``.
+        knots: Spline knots of the offset.
+    """
+    n = setup.q_nominal.shape[0]
+    spline = OffsetSpline(n, knots, 6, fixed=setup.fixed)
+    return build_problem(np.zeros((n, 6)), spline, _TransferCost(setup, evaluator),
+                         weights=dict(WEIGHTS), lower=-OFFSET_BOUNDS, upper=OFFSET_BOUNDS,
+                         std=0.3 * OFFSET_BOUNDS)
+
+
 def solve_transfer(setup: TransferSetup, seed: int = 0, population: int = 48,
                    iterations: int = 15, knots: int = 8, nthread: int | None = None,
                    time_budget: float | None = None) -> TransferSolution:
@@ -702,16 +730,11 @@ def solve_transfer(setup: TransferSetup, seed: int = 0, population: int = 48,
         nthread: Rollout threads (default: all CPUs).
         time_budget: Wall-clock budget [s], or None.
     """
-    n = setup.q_nominal.shape[0]
-    spline = OffsetSpline(n, knots, 6, fixed=setup.fixed)
     with RolloutEvaluator(setup.planning.model, nthread) as evaluator:
-        cost = _TransferCost(setup, evaluator)
-        problem = build_problem(np.zeros((n, 6)), spline, cost, weights=dict(WEIGHTS),
-                                lower=-OFFSET_BOUNDS, upper=OFFSET_BOUNDS,
-                                std=0.3 * OFFSET_BOUNDS)
+        problem = build_transfer_problem(setup, evaluator, knots)
         result = solve_cem(problem, population=population, iterations=iterations, seed=seed,
                            time_budget=time_budget)
-        q_robot = cost.joints(result.trajectory[None])[0]
+        q_robot = problem.cost_fn.joints(result.trajectory[None])[0]
     if len(setup.arms) == 2:
         q_robot = _closed(setup, q_robot)
     costs = dict(result.terms)
