@@ -511,6 +511,10 @@ def _build_arm(
     return ArmReach(origin=origin, occupancy=occupancy, raw_cells=raw)
 
 
+#: Maps already loaded in this process, by cache file (unpacking one takes ~0.3 s).
+_LOADED: dict[Path, ArmReach] = {}
+
+
 def _cache_path(kin: ArmKinematics, settings: ReachabilitySettings) -> Path:
     key = hashlib.sha256(f"v{MAP_VERSION}/{kin.digest()}/{settings!r}".encode()).hexdigest()[:24]
     return cache_dir() / "reachability" / f"{kin.arm}-{kin.tool}-{key}.npz"
@@ -580,11 +584,13 @@ def build_reachability_map(
     for arm in dict.fromkeys(arms):
         kin = kinematics[arm]
         path = _cache_path(kin, settings)
-        reach = _load(path, settings.directions) if cache else None
+        reach = (_LOADED.get(path) or _load(path, settings.directions)) if cache else None
         if reach is None:
             reach = _build_arm(kin, settings, directions)
             if cache:
                 _save(path, reach)
+        if cache:
+            _LOADED[path] = reach  # read-only arrays: safe to share within the process
         out[arm] = reach
     directions.setflags(write=False)
     return ReachabilityMap(

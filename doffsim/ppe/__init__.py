@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import importlib
 import importlib.util
 
@@ -35,6 +37,15 @@ def build_ppe(name: str, anthropometry: Anthropometry) -> PpeDesign:
             f"PPE item {name!r} is not built by this version of doffsim. "
             f"Available: {', '.join(available_items())}"
         )
+    design = _fitted(name, anthropometry)
+    # Attaching an item to a scene moves the bodies out of its spec: every
+    # caller gets its own copy of the cached one.
+    return dataclasses.replace(design, spec=design.spec.copy())
+
+
+@functools.lru_cache(maxsize=32)
+def _fitted(name: str, anthropometry: Anthropometry) -> PpeDesign:
+    """The item fitted to a subject, once per process (fitting casts rays: up to a second)."""
     return getattr(importlib.import_module(_module(name)), f"build_{name}")(anthropometry)
 
 

@@ -44,18 +44,19 @@ class TieMonitor:
         """Updates the loads after a step; returns the ties released by this step."""
         if not len(self.eqs):
             return []
-        rows = data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-        ids = data.efc_id[: data.nefc]
-        force = data.efc_force[: data.nefc]
+        n = data.nefc
+        rows = data.efc_type[:n] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        force = data.efc_force[:n][rows]
+        # Norm of each equality's constraint force: its rows summed in one pass.
+        norms = np.sqrt(np.bincount(data.efc_id[:n][rows], weights=force * force,
+                                    minlength=model.neq)[self.eqs])
+        active = data.eq_active[self.eqs].astype(bool)
+        self.load[active] += self.alpha * (norms[active] - self.load[active])
+        np.maximum(self.peak, self.load, out=self.peak)
+        above = active & (self.load > self.thresholds)
+        self._above = np.where(above, self._above + 1, np.where(active, 0, self._above))
         released = []
-        for k, eq in enumerate(self.eqs):
-            if not data.eq_active[eq]:
-                continue
-            mask = rows & (ids == eq)
-            self.load[k] += self.alpha * (float(np.linalg.norm(force[mask])) - self.load[k])
-            self.peak[k] = max(self.peak[k], self.load[k])
-            self._above[k] = self._above[k] + 1 if self.load[k] > self.thresholds[k] else 0
-            if self._above[k] >= self.hold_steps[k]:
-                data.eq_active[eq] = 0
-                released.append(self.names[k])
+        for k in np.flatnonzero(active & (self._above >= self.hold_steps)):
+            data.eq_active[self.eqs[k]] = 0
+            released.append(self.names[k])
         return released
