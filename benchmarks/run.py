@@ -174,10 +174,12 @@ def optimizer_figures(put) -> None:
             return cache[key]
 
         x0 = np.zeros(problem.n_params)
+        trace = []  # (seconds, cost) after each SLSQP iteration
         start = time.perf_counter()
         result = scipy_optimize.minimize(
             lambda x: fun_and_grad(x)[0], x0, jac=lambda x: fun_and_grad(x)[1],
-            method="SLSQP", options={"maxiter": 50})
+            method="SLSQP", options={"maxiter": 50},
+            callback=lambda x: trace.append((time.perf_counter() - start, fun_and_grad(x)[0])))
         slsqp_s = time.perf_counter() - start
         slsqp_cost = float(total(result.x[None])[0])
         put("slsqp_cost", slsqp_cost)
@@ -193,6 +195,10 @@ def optimizer_figures(put) -> None:
         put("cem_seconds", cem_s)
         put("optimizer_vs_slsqp", (reached[0] if reached else float("inf")) / slsqp_s)
         put("cem_cost_vs_slsqp_cost", float(cem.cost) / slsqp_cost)
+        # The other way round: how long SLSQP needs to reach what CEM reached.
+        hit = [t for t, c in trace if c <= cem.cost]
+        put("slsqp_seconds_to_cem_cost", hit[0] if hit else float("inf"))
+        put("slsqp_to_cem_cost_vs_cem_seconds", (hit[0] if hit else float("inf")) / cem_s)
 
 
 def plan_figures(put) -> None:

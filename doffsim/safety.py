@@ -177,18 +177,20 @@ class SafetyMonitor:
         self.step_force = 0.0
         n = data.ncon
         if n:
-            b1 = model.geom_bodyid[data.contact.geom1[:n]]
-            b2 = model.geom_bodyid[data.contact.geom2[:n]]
+            g1, g2 = data.contact.geom1[:n], data.contact.geom2[:n]
+            b1, b2 = model.geom_bodyid[g1], model.geom_bodyid[g2]
             # Pushers: the robot always, PPE only while the robot holds it
             # (PPE the robot does not hold is the person's own business).
             pusher = self._robot | (self._ppe & self._held(data))
             human_first = self._human[b1] & pusher[b2]
             human_second = self._human[b2] & pusher[b1]
-            for k in np.flatnonzero(human_first | human_second):
-                contact = data.contact[int(k)]
-                human_geom = contact.geom1 if human_first[k] else contact.geom2
+            touching = np.flatnonzero(human_first | human_second)
+            if touching.size:
+                human_geoms = np.where(human_first, g1, g2)
+                points = data.contact.pos[:n]
+            for k in touching:
                 mujoco.mj_contactForce(model, data, int(k), self._force6)
-                region = self.region(data, human_geom, contact.pos)
+                region = self.region(data, int(human_geoms[k]), points[k])
                 force = float(np.linalg.norm(self._force6[:3]))
                 self.force[region] = max(self.force[region], force)
                 self.step_force = max(self.step_force, force)
