@@ -113,6 +113,11 @@ class SafetyMonitor:
                              if self._human[model.geom_bodyid[g]] and model.geom_group[g] == 3]
         self._pairs = self._nearby_pairs()
         self._regions = {b: self._fixed_region(b) for b in human_prefix_bodies}
+        # The regions a contact on each body can fall in: a force below all of
+        # their peaks so far changes no report, and needs no region lookup.
+        self._candidates = {b: (r,) if r else ("face", "skull_forehead") if b == self._head
+                            else ("neck", "back_shoulders", "chest", "abdomen")
+                            for b, r in self._regions.items()}
         self._chest_z = 0.5 * (handle.subject.trunk_length - handle.subject.pelvis_height)
         self._robot_welds = np.array([eq for (grasper, _), eq in handle.welds.items()
                                       if grasper.startswith("robot/")], dtype=np.int64)
@@ -190,10 +195,13 @@ class SafetyMonitor:
                 points = data.contact.pos[:n]
             for k in touching:
                 mujoco.mj_contactForce(model, data, int(k), self._force6)
-                region = self.region(data, int(human_geoms[k]), points[k])
                 force = float(np.linalg.norm(self._force6[:3]))
-                self.force[region] = max(self.force[region], force)
                 self.step_force = max(self.step_force, force)
+                geom = int(human_geoms[k])
+                if force > min(self.force[r] for r in
+                               self._candidates[int(model.geom_bodyid[geom])]):
+                    region = self.region(data, geom, points[k])
+                    self.force[region] = max(self.force[region], force)
         if not distances:
             return
         for r, h in self._pairs:

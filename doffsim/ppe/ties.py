@@ -44,13 +44,14 @@ class TieMonitor:
         """Updates the loads after a step; returns the ties released by this step."""
         if not len(self.eqs):
             return []
-        n = data.nefc
-        rows = data.efc_type[:n] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-        force = data.efc_force[:n][rows]
-        # Norm of each equality's constraint force: its rows summed in one pass.
-        norms = np.sqrt(np.bincount(data.efc_id[:n][rows], weights=force * force,
-                                    minlength=model.neq)[self.eqs])
         active = data.eq_active[self.eqs].astype(bool)
+        if not active.any():
+            return []
+        # MuJoCo puts the equality rows first (data.ne of them). The norm of
+        # each equality's constraint force: its rows summed in one pass.
+        force = data.efc_force[: data.ne]
+        norms = np.sqrt(np.bincount(data.efc_id[: data.ne], weights=force * force,
+                                    minlength=model.neq)[self.eqs])
         self.load[active] += self.alpha * (norms[active] - self.load[active])
         np.maximum(self.peak, self.load, out=self.peak)
         above = active & (self.load > self.thresholds)
