@@ -9,6 +9,7 @@ from doffsim.demo.scripts import SCRIPTS
 from doffsim.demo.types import MotionStyle, Subject
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.names import JOINTS
+from doffsim.segment import segment_demonstration
 
 SUBJECTS = [(5, "female"), (50, "male"), (95, "male")]
 
@@ -52,6 +53,22 @@ def test_recorded_arrays_are_consistent(demo):
     )
     for channel in demo.ppe_state.values():
         assert channel.shape == (n,)
+
+
+def test_both_hands_lift_it_by_the_fringe(demo):
+    """The robot's two grippers take the fringe: the demo has a phase with both hands there."""
+    if demo.task != "hood":
+        pytest.skip("the hood's fringe only")
+    phases = [
+        s
+        for s in segment_demonstration(demo)
+        if s.part == "cape"
+        and set(s.graspers) == {"human/left", "human/right"}
+        and set(s.sites) == {"fringe_left", "fringe_right"}
+    ]
+    assert len(phases) == 1
+    on_body = demo.ppe_state["on_body"][phases[0].start_index : phases[0].end_index + 1]
+    assert on_body[0] and not on_body[-1]  # it comes off while held
 
 
 def test_same_seed_same_demonstration():
