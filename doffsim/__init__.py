@@ -68,6 +68,7 @@ from doffsim.render import render_image
 from doffsim.scene import Scene, SceneHandle, Stance, build_scene, build_scene_spec
 from doffsim.segment import segment_demonstration
 from doffsim.study import StudyConfig, run_study
+from doffsim.video import demonstration_clip, execution_clip, write_side_by_side
 
 __version__ = "0.1.0"
 
@@ -99,9 +100,11 @@ __all__ = [
     "build_scene_spec",
     "candidate_score",
     "closure_residual",
+    "demonstration_clip",
     "effort_from_trajectory",
     "effort_score",
     "execute_plan",
+    "execution_clip",
     "face_hand_distances",
     "generate_demonstration",
     "hands_to_face_from_trajectory",
@@ -128,4 +131,5 @@ __all__ = [
     "simulated_subjects",
     "smoothed_reba_cost",
     "turning_angles",
+    "write_side_by_side",
 ]
