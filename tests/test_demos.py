@@ -71,6 +71,37 @@ def test_both_hands_lift_it_by_the_fringe(demo):
     assert on_body[0] and not on_body[-1]  # it comes off while held
 
 
+def test_coverall_is_unzipped_then_lifted_off_by_both_lapels(demo):
+    """Zipper open (item event) before the sleeve seams give, both hands on the lapels then."""
+    if demo.task != "coverall":
+        pytest.skip("the coverall only")
+    state, t = demo.ppe_state, demo.times
+
+    def released_at(tie):
+        channel = state[f"tie_released:{tie}"]
+        assert channel[-1] and not channel[0]
+        return t[np.argmax(channel)]
+
+    zipper = max(released_at(f"zipper_{k}") for k in ("top", "middle", "bottom"))
+    seams = [released_at(f"sleeve_{side}") for side in ("left", "right")]
+    holds = {e.grasper: [] for e in demo.grasp_events if e.site in ("lapel_left", "lapel_right")}
+    for e in demo.grasp_events:
+        if e.grasper in holds:
+            holds[e.grasper].append(e.time)
+    assert set(holds) == {"human/left", "human/right"}
+    start = max(times[0] for times in holds.values())
+    end = min(times[-1] for times in holds.values())
+    assert zipper < start < min(seams) and max(seams) < end  # the seams give while both hold it
+
+
+def test_an_event_outside_the_item_modules_is_refused():
+    from doffsim.demo.generate import ScriptError, run_script
+    from doffsim.demo.script import Event
+
+    with pytest.raises(ScriptError, match="not in a PPE item module"):
+        run_script("goggles", _subject(50, "male"), (Event("os.getcwd"),))
+
+
 def test_same_seed_same_demonstration():
     task = next(iter(SCRIPTS))
     a = generate_demonstration(task, _subject(50, "female", seed=7))

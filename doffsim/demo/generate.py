@@ -11,6 +11,7 @@ with ``doffsim.grasp`` welds, straps snap back, ties break
 
 from __future__ import annotations
 
+import importlib
 import zlib
 from types import MappingProxyType
 
@@ -18,6 +19,7 @@ import mujoco
 import numpy as np
 
 from doffsim.demo.script import (
+    Event,
     Grasp,
     Move,
     Release,
@@ -31,7 +33,7 @@ from doffsim.demo.script import (
 from doffsim.demo.types import Demonstration, GraspEvent, Subject
 from doffsim.errors import DoffsimError, unknown_name
 from doffsim.grasp import GraspError, grasp, held_by, release
-from doffsim.handle import PPE_PREFIX, SceneHandle
+from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX, SceneHandle
 from doffsim.human import names
 from doffsim.human_ik import HandTarget, HumanIK
 from doffsim.ppe.state import PpeStateReader
@@ -61,6 +63,11 @@ TREMOR_TIME = 0.3
 GRASP_REACH = 0.03
 #: Weight of the palm orientation at grasp sites against the position [m/rad].
 PALM_ORIENTATION_COST = 0.05
+#: A hand that already holds a site changes its grip wherever the part is in it,
+#: as long as that is within this [m] (the weld gives a few cm under load).
+REGRIP_REACH = 0.1
+#: Index of a weld's torque scale in ``eq_data`` (anchor 3, relpose 7, torquescale).
+WELD_TORQUESCALE = 10
 #: Corrective reaches before a grasp (people correct a reach by sight), and
 #: their duration [s].
 CORRECTIONS = 3
@@ -69,6 +76,28 @@ CORRECTION_SECONDS = 0.3
 
 class ScriptError(DoffsimError):
     """A scripted demonstration could not be carried out (a hand missed its site...)."""
+
+
+#: Where a script's ``Event`` functions live (the PPE item modules).
+EVENT_MODULES = "doffsim.ppe."
+
+
+def _event_function(name: str):
+    """The item event function at dotted path ``name`` (``doffsim.ppe.<item>.<event>``).
+
+    Raises:
+        ScriptError: If ``name`` is not a function of a PPE item module.
+    """
+    module, _, function = name.rpartition(".")
+    if not module.startswith(EVENT_MODULES):
+        raise ScriptError(f"event {name!r} is not in a PPE item module ({EVENT_MODULES}<item>)")
+    try:
+        event = getattr(importlib.import_module(module), function)
+    except (ImportError, AttributeError) as exc:
+        raise ScriptError(f"no item event {name!r}: {exc}") from exc
+    if not callable(event):
+        raise ScriptError(f"item event {name!r} is not a function")
+    return event
 
 
 class _Runner:
@@ -97,6 +126,7 @@ class _Runner:
         self.part_bodies = list(handle.ppe_item.bodies)
         self.part_names = tuple(model.body(b).name[len(PPE_PREFIX) :] for b in self.part_bodies)
         self.events: list[GraspEvent] = []
+        self._torquescale: dict[int, float] = {}  # each weld's own, restored after a pinch
         self.frames: dict[str, list] = {
             "t": [],
             "q": [],
@@ -152,6 +182,8 @@ class _Runner:
             release(self.data, grasper)
         elif isinstance(step, Wait):
             self._hold(step.duration / self.subject.style.speed)
+        elif isinstance(step, Event):
+            _event_function(step.name)(self.model, self.data, self.handle, **step.args)
         else:
             raise ScriptError(f"unknown script step {step!r}")
 
@@ -169,6 +201,8 @@ class _Runner:
             if noise:
                 goal = goal + self.rng.normal(0.0, style.noise, 3)
             rotation = None if approach is None else palm_rotation(side, approach)
+            if target.turn is not None:
+                rotation = self._turned_hand(side, target)
             hands[side] = HandTarget(goal, rotation, PALM_ORIENTATION_COST)
         posture = self.q_target.copy()
         for joint, value in step.posture.items():
@@ -188,10 +222,34 @@ class _Runner:
         if noise and style.pause > 0:  # a corrective reach runs straight on
             self._hold(self.rng.exponential(style.pause))
 
+    def _turned_hand(self, side: str, target) -> np.ndarray:
+        """The hand's orientation now, turned by ``target.turn`` in its frame's axes (stance)."""
+        if target.frame and target.frame != "stance":
+            axes = self.data.xmat[self.model.body(HUMAN_PREFIX + target.frame).id].reshape(3, 3)
+        else:
+            axes = self.T_stance_world[:3, :3].T
+        rotvec = axes @ np.asarray(target.turn, dtype=float)  # world axes
+        angle = float(np.linalg.norm(rotvec))
+        quat, turn = np.array([1.0, 0.0, 0.0, 0.0]), np.empty(9)
+        if angle > 0.0:
+            mujoco.mju_axisAngle2Quat(quat, rotvec / angle, angle)
+        mujoco.mju_quat2Mat(turn, quat)
+        R = turn.reshape(3, 3) @ self.data.site_xmat[self.handle.human.grasp_sites[side]].reshape(
+            3, 3
+        )
+        return self.T_stance_world[:3, :3] @ R
+
     def _grasp(self, step: Grasp) -> None:
         grasper = f"human/{step.side}"
         site = self.handle.ppe_item.grasp_sites[step.site]
         hand = self.handle.human.grasp_sites[step.side]
+        body = self.model.body(int(self.model.site_bodyid[site])).name
+        if body in held_by(self.data, grasper):
+            # Already held there: the hand changes its grip without letting go
+            # (where the part is in the hand now, however far the weld gave).
+            eq = grasp(self.data, grasper, step.site, max_distance=REGRIP_REACH)
+            self._grip(eq, site, step.pinch)
+            return
         for _ in range(CORRECTIONS):
             gap = np.linalg.norm(self.data.site_xpos[hand] - self.data.site_xpos[site])
             if gap <= GRASP_REACH:
@@ -201,13 +259,34 @@ class _Runner:
                 noise=False,
             )
         try:
-            grasp(self.data, grasper, step.site, max_distance=GRASP_REACH)
+            eq = grasp(self.data, grasper, step.site, max_distance=GRASP_REACH)
         except GraspError as exc:
             raise ScriptError(
                 f"{self.handle.ppe}: the scripted {step.side} hand missed {step.site}: {exc}"
             ) from exc
+        self._grip(eq, site, step.pinch)
         part = self.model.body(int(self.model.site_bodyid[site])).name[len(PPE_PREFIX) :]
         self.events.append(GraspEvent(self.data.time, grasper, step.site, part, "grasp"))
+
+    def _grip(self, eq: int, site: int, pinch: bool) -> None:
+        """A firm grip (the weld as ``grasp`` set it) or a pinch at the site.
+
+        A pinch welds the site's point only: the weld's anchor moves to the
+        site and its torque scale is 0, so the part turns in the fingers.
+        """
+        model = self.model
+        if eq not in self._torquescale:
+            self._torquescale[eq] = float(model.eq_data[eq, WELD_TORQUESCALE])
+        model.eq_data[eq, WELD_TORQUESCALE] = 0.0 if pinch else self._torquescale[eq]
+        if pinch:
+            # The weld holds its anchor (eq_data 0:3, in the part's frame) at
+            # the point eq_data 3:6 of the hand's frame; ``grasp`` anchored the
+            # part's origin at its pose in the hand (eq_data 3:10).
+            anchor = model.site_pos[site].copy()  # the site in the part's frame
+            offset = np.empty(3)
+            mujoco.mju_rotVecQuat(offset, anchor, model.eq_data[eq, 6:10])
+            model.eq_data[eq, 0:3] = anchor
+            model.eq_data[eq, 3:6] += offset
 
     def demonstration(self, task: str, stance: Stance) -> Demonstration:
         check_warnings(self.data, f"the {task} demonstration")

@@ -2,7 +2,9 @@
 
 A script is a tuple of steps. ``Move`` sends one or both hands to targets
 and the spine and legs toward a posture over a nominal duration; ``Grasp``
-and ``Release`` switch a hand's grasp of a PPE site; ``Wait`` holds still.
+and ``Release`` switch a hand's grasp of a PPE site; ``Wait`` holds still;
+``Event`` calls one of the worn item's named events (a zipper opening as the
+hand draws its pull down).
 Targets are points in a frame that is read off the simulation when the move
 starts: a PPE site, a human body, or the stance frame (``Target``).
 """
@@ -35,6 +37,9 @@ class Target(NamedTuple):
             the offset is given in, applied at the site's current position;
             default ``""``, the site's own axes. Two hands holding one rigid
             part move it consistently when both are sent the same offset so.
+        turn: For a site: turn the hand by this rotation vector [rad], in the
+            axes of ``frame`` (the stance frame if ``frame`` is ``""``), from its
+            orientation when the move starts; None leaves the orientation free.
     """
 
     kind: str
@@ -42,6 +47,7 @@ class Target(NamedTuple):
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     face: bool = False
     frame: str = ""
+    turn: tuple[float, float, float] | None = None
 
 
 def at_site(
@@ -51,15 +57,24 @@ def at_site(
     return Target("site", name, offset, face)
 
 
-def from_site(name: str, offset: tuple[float, float, float], frame: str = "torso") -> Target:
+def from_site(
+    name: str,
+    offset: tuple[float, float, float],
+    frame: str = "torso",
+    turn: tuple[float, float, float] | None = None,
+) -> Target:
     """The point ``offset`` [m] from a PPE site's current position, in a body's or the stance axes.
 
     A hand that holds the site moves by ``offset``, whatever the part's
     orientation: ``from_site("waist_left", (0.3, 0, 0))`` is 0.3 m ahead of
     the site along the torso's x axis (forward); ``frame="stance"`` gives the
-    offset in the stance frame (x forward, z up from the floor).
+    offset in the stance frame (x forward, z up from the floor). With
+    ``turn``, a rotation vector [rad] in the same axes, the hand also turns by
+    it from its orientation when the move starts (two hands holding a part
+    turn it together, or a hinged part about its hinge); by default the
+    hand's orientation is free.
     """
-    return Target("site", name, offset, False, frame)
+    return Target("site", name, offset, False, frame, turn)
 
 
 def on_body(name: str, offset: tuple[float, float, float]) -> Target:
@@ -95,10 +110,22 @@ class Move(NamedTuple):
 
 
 class Grasp(NamedTuple):
-    """A hand grasps a PPE site (refused if the hand is not there)."""
+    """A hand grasps a PPE site (refused if the hand is not there).
+
+    On a part the hand already holds, it changes its grip (firm or pinch)
+    without letting go: no new grasp event.
+
+    Attributes:
+        side: ``"left"`` or ``"right"``.
+        site: The PPE grasp site (unprefixed).
+        pinch: Hold the part at the site only, letting it turn in the fingers
+            (a pinch of fabric carries no torque); default a firm grip that
+            holds the part's orientation too.
+    """
 
     side: str
     site: str
+    pinch: bool = False
 
 
 class Release(NamedTuple):
@@ -114,7 +141,22 @@ class Wait(NamedTuple):
     label: str = ""
 
 
-Step = Move | Grasp | Release | Wait
+class Event(NamedTuple):
+    """Calls a named event of the worn item, e.g. ``doffsim.ppe.coverall.open_zipper``.
+
+    Attributes:
+        name: The event function's dotted path, in a ``doffsim.ppe`` item
+            module; it is called as ``function(model, data, handle, **args)``.
+        args: Its keyword arguments.
+        label: What this step is, for the record.
+    """
+
+    name: str
+    args: Mapping[str, float] = {}
+    label: str = ""
+
+
+Step = Move | Grasp | Release | Wait | Event
 
 
 def palm_rotation(side: str, approach: np.ndarray) -> np.ndarray:

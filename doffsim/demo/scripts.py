@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from doffsim.demo.coverall_script import coverall
 from doffsim.demo.script import (
     Grasp,
     Move,
@@ -387,7 +388,13 @@ def hood() -> tuple[Step, ...]:
     )
 
 
-SCRIPTS = {"goggles": goggles, "faceshield": faceshield, "apron": apron, "hood": hood}
+SCRIPTS = {
+    "goggles": goggles,
+    "faceshield": faceshield,
+    "apron": apron,
+    "hood": hood,
+    "coverall": coverall,
+}
 
 
 def script_for(task: str) -> tuple[Step, ...]:
