@@ -231,3 +231,21 @@ def test_grasp_sites_point_into_the_sheet(worn):
         distance = mujoco.mj_ray(model, data, start, z, groups, 1, -1, geom)
         assert 0.0 <= distance < 0.015, name
         assert model.geom_bodyid[geom[0]] in item, name
+
+
+def test_an_apron_held_away_on_its_ties_is_still_worn(worn):
+    # Lifted 10 cm off the body, it touches nothing; only its ties to the
+    # torso keep it on, and once they are released it is off.
+    model, handle, data = _fresh(worn)
+    reader = PpeStateReader(model, handle)
+    free = handle.ppe_item.free_qpos
+    forward = data.xmat[handle.human.bodies["torso"]].reshape(3, 3)[:, 0]
+    data.qpos[free : free + 3] += 0.10 * forward
+    mujoco.mj_forward(model, data)
+    state = reader.read(model, data)
+    assert not state.touching
+    assert state.tied_to == {"torso"} and state.on_body
+    for eq in handle.ppe_item.ties.values():
+        data.eq_active[eq] = 0
+    state = reader.read(model, data)
+    assert not state.tied_to and state.off_body

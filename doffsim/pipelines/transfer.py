@@ -323,6 +323,10 @@ def build_transfer(
     T_world_part_demo = demo.part_trajectory(part)[frames]
     T_body_part = geometry.inverse(processed.T_world_body) @ T_world_part_demo
     cp = int(processed.changepoint)
+    if cp < 2:
+        raise DoffsimError(
+            f"{task}: the removal phase has {cp + 1} frame(s) (the item is off the body at once); "
+            "a transfer motion needs three")
     T_body_part_removal = T_body_part[: cp + 1]
     # The tool holds the part GRASP_GAP short of its grasp site (along the
     # approach axis, site z), so the grasp does not press the item into the person.

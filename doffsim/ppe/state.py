@@ -33,6 +33,8 @@ class PpeState:
         released_ties: Ties that have released (``"neck_loop"``...).
         held_by: Graspers holding it (``"human/left"``, ``"robot/right"``...).
         penetration: Deepest interpenetration with the person [m], >= 0.
+        tied_to: Human body parts the item is still tied to (an apron hanging
+            away from the chest on its neck loop is still worn).
     """
 
     item: str
@@ -42,16 +44,17 @@ class PpeState:
     released_ties: frozenset[str]
     held_by: frozenset[str]
     penetration: float
+    tied_to: frozenset[str] = frozenset()
 
     @property
     def on_body(self) -> bool:
-        """The item still touches the person."""
-        return bool(self.touching)
+        """The item still touches the person, or is still tied to them."""
+        return bool(self.touching or self.tied_to)
 
     @property
     def off_body(self) -> bool:
-        """The item no longer touches the person."""
-        return not self.touching
+        """The item neither touches the person nor is tied to them."""
+        return not self.on_body
 
 
 class PpeStateReader:
@@ -86,6 +89,12 @@ class PpeStateReader:
             for b in range(model.nbody)
             if model.body(b).name.startswith(HUMAN_PREFIX)
         }
+        # Ties to the person (not those between the item's own parts), by eq id.
+        self._body_ties = {}
+        for eq in self._ties.values():
+            for obj in (model.eq_obj1id[eq], model.eq_obj2id[eq]):
+                if int(obj) in self._human_part:
+                    self._body_ties[eq] = self._human_part[int(obj)]
         self._welds: dict[str, list[int]] = {}
         for e in range(model.neq):
             name = model.equality(e).name
@@ -116,8 +125,9 @@ class PpeStateReader:
             strap = float(data.qpos[self._strap])
             collapsed = strap <= self._strap_low + COLLAPSED_WITHIN
         released = frozenset(name for name, eq in self._ties.items() if not data.eq_active[eq])
+        tied = frozenset(part for eq, part in self._body_ties.items() if data.eq_active[eq])
         return PpeState(
-            self.name, frozenset(touching), strap, collapsed, released, held, penetration
+            self.name, frozenset(touching), strap, collapsed, released, held, penetration, tied
         )
 
 
