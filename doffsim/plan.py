@@ -62,6 +62,8 @@ class Plan:
             ``"robot_penetration"`` [m], ``"closure_position"`` [m],
             ``"closure_rotation"`` [rad], ...
         history: Best cost per optimiser iteration, (k,).
+        opened_ties: The item's ties the person opened before the segment
+            (the coverall's zipper): released when the execution starts.
     """
 
     task: str
@@ -80,6 +82,7 @@ class Plan:
     safety: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
     checks: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
     history: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    opened_ties: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.task not in PPE_ITEMS:
@@ -132,6 +135,11 @@ class Plan:
         if history.ndim != 1:
             raise InvalidValueError(f"history must be (k,); got shape {history.shape}")
         object.__setattr__(self, "history", history)
+        opened = tuple(self.opened_ties)
+        if any(not isinstance(t, str) or not t for t in opened) or len(set(opened)) != len(opened):
+            raise InvalidValueError(
+                f"opened_ties must be distinct non-empty tie names; got {self.opened_ties!r}")
+        object.__setattr__(self, "opened_ties", opened)
 
     @property
     def duration(self) -> float:

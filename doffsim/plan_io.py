@@ -31,6 +31,8 @@ File layout:
   - ``costs``, ``scores``, ``safety``, ``checks``: objects of finite numbers
     (see :class:`~doffsim.plan.Plan` for their fields and units);
   - ``feasible``: ``true`` or ``false``;
+  - ``opened_ties``: list of tie names released before the execution starts
+    (optional; absent in files of older doffsims: none);
   - ``units``: :data:`UNITS`, ``{"time": "s", "angles": "rad", "lengths":
     "m", "mass": "kg", "force": "N"}`` (files are always in these units).
 
@@ -147,6 +149,7 @@ def plan_header(plan: Plan) -> dict[str, Any]:
         "events": [{**e._asdict(), "time": float(e.time)} for e in plan.events],
         **{name: dict(getattr(plan, name)) for name in NUMBER_FIELDS},
         "feasible": plan.feasible,
+        "opened_ties": list(plan.opened_ties),
         "units": dict(UNITS),
     }
 
@@ -218,6 +221,8 @@ def _plan_fields(
     )
     numbers = {name: h.number_map(header, name, name) for name in NUMBER_FIELDS}
     feasible = h.get(header, "feasible", bool, "feasible")
+    opened_ties = tuple(h.strings(header, "opened_ties", "opened_ties")) if (
+        "opened_ties" in header) else ()
     arrays = {name: npzio.array_entry(where, entries, name) for name in ARRAY_ENTRIES}
     for name, shape in (("times", "(n,)"), ("history", "(k,)")):
         if arrays[name].ndim != 1:
@@ -238,6 +243,7 @@ def _plan_fields(
         **numbers,
         feasible=feasible,
         history=arrays["history"],
+        opened_ties=opened_ties,
     )
 
 

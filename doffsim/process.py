@@ -882,3 +882,15 @@ def process_demonstration(
         )
         for segment in segments
     )
+
+
+def ties_opened_before(demo: Demonstration, frame: int) -> tuple[str, ...]:
+    """The item's ties already released at a frame of a demonstration (sorted).
+
+    Read from the ``tie_released:<name>`` state channels (a recorded
+    demonstration without them has none): the ties the person opened before
+    a segment that starts there, such as the coverall's zipper.
+    """
+    prefix = "tie_released:"
+    return tuple(sorted(name[len(prefix):] for name, values in demo.ppe_state.items()
+                        if name.startswith(prefix) and bool(np.asarray(values)[frame])))

@@ -101,7 +101,7 @@ TRANSFER_GRASP_SITES: Mapping[str, Mapping[str, str]] = MappingProxyType(
         "faceshield": MappingProxyType({"right": "visor_lip"}),
         "apron": MappingProxyType({"left": "neck_right", "right": "neck_left"}),
         "hood": MappingProxyType({"left": "fringe_right", "right": "fringe_left"}),
-        "coverall": MappingProxyType({"left": "lapel_right", "right": "lapel_left"}),
+        "coverall": MappingProxyType({"left": "shoulder_right", "right": "shoulder_left"}),
     }
 )
 

@@ -16,6 +16,7 @@ from doffsim.demo.types import Demonstration
 from doffsim.human.names import JOINTS
 from doffsim.metrics.score import candidate_score
 from doffsim.pipelines.evaluate import choose_plan
+from doffsim.pipelines.execute import execute_plan
 from doffsim.plan import ROBOT_JOINTS, Plan
 from doffsim.plan_io import load_plan
 from doffsim.planner import PlannerSettings, plan_demonstration, plan_segment
@@ -181,6 +182,12 @@ def _plan(**changes):
 def test_bad_plans(changes, match):
     with pytest.raises(DoffsimError, match=match):
         _plan(**changes)
+
+
+def test_an_unknown_opened_tie_is_refused_when_executed():
+    plan = _plan(opened_ties=("shoelace",))
+    with pytest.raises(DoffsimError, match=r"tie.*'shoelace'"):
+        execute_plan(plan)
 
 
 def test_bad_planner_settings_and_choices():

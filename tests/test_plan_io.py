@@ -68,7 +68,8 @@ def _assert_same(loaded, plan):
         np.testing.assert_array_equal(getattr(loaded, name), getattr(plan, name))
         assert getattr(loaded, name).dtype == np.float64
         assert not getattr(loaded, name).flags.writeable
-    for name in ("task", "variant", "subject", "stance", "segment", "events", "feasible"):
+    for name in ("task", "variant", "subject", "stance", "segment", "events", "feasible",
+                 "opened_ties"):
         assert getattr(loaded, name) == getattr(plan, name), name
     for name in ("tools", *MAPS):
         assert dict(getattr(loaded, name)) == dict(getattr(plan, name)), name
@@ -131,6 +132,17 @@ def test_round_trip(tmp_path):
     assert not list(tmp_path.glob(".*.tmp"))  # the temporary file is gone
 
 
+def test_opened_ties_round_trip_and_older_files_have_none(tmp_path):
+    plan = _plan(task="coverall", tools={"left": "gripper", "right": "gripper"},
+                 opened_ties=("zipper_top", "zipper_middle"))
+    _assert_same(load_plan(save_plan(plan, tmp_path / "plan.npz")), plan)
+    entries = _entries(tmp_path / "plan.npz")
+    header = _header(entries)
+    del header["opened_ties"]  # as written before the field existed
+    _write(tmp_path / "old.npz", _edit(entries, header))
+    assert load_plan(tmp_path / "old.npz").opened_ties == ()
+
+
 def test_round_trip_minimal_plan(tmp_path):
     plan = Plan(
         task="apron",
@@ -166,6 +178,8 @@ def test_save_replaces_atomically(tmp_path):
         ({"task": "helmet"}, "PPE item 'helmet'.*goggles"),
         ({"events": [(0.5, "robot/middle", "s", "p", "grasp")]}, "grasper 'robot/middle'"),
         ({"events": [(0.5, "robot/left", "s", "p", "pinch")]}, "action 'pinch'.*release"),
+        ({"opened_ties": ("zipper_top", "zipper_top")}, "opened_ties must be distinct"),
+        ({"opened_ties": ("",)}, "opened_ties must be distinct non-empty"),
     ],
 )
 def test_plan_rejects_what_a_file_could_not_hold(changes, match):

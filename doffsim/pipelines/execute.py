@@ -28,6 +28,7 @@ import numpy as np
 from doffsim import contacts
 from doffsim.demo.generate import TREMOR_TIME
 from doffsim.demo.types import GraspEvent
+from doffsim.errors import unknown_name
 from doffsim.grasp import GraspError, grasp, release
 from doffsim.handle import SceneHandle
 from doffsim.human import names as human_names
@@ -131,6 +132,11 @@ class _Runner:
         model = self.model
         self.data = mujoco.MjData(model)
         self.handle.reset(model, self.data)
+        ties = self.handle.ppe_item.ties if self.handle.ppe_item is not None else {}
+        for name in plan.opened_ties:  # opened by the person before the segment
+            if name not in ties:
+                raise unknown_name(f"{plan.task} tie (plan.opened_ties)", name, tuple(ties))
+            self.data.eq_active[ties[name]] = 0
         self.servos = _Servos(self.handle, plan, model, tremor, seed)
         self.ties = TieMonitor(model, self.handle)
         self.safety = SafetyMonitor(model, self.handle)

@@ -103,6 +103,14 @@ def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return out
 
 
+def _in_subtree(model: mujoco.MjModel, body: int, root: int) -> bool:
+    while body > 0:
+        if body == root:
+            return True
+        body = int(model.body_parentid[body])
+    return False
+
+
 def freeze_joints(spec: mujoco.MjSpec, reference: mujoco.MjModel,
                   values: Mapping[str, float]) -> None:
     """Bakes joints into their bodies' poses at given values and removes them.
@@ -215,7 +223,9 @@ def _carry_item(spec: mujoco.MjSpec, model0: mujoco.MjModel, data0: mujoco.MjDat
     reference = spec.compile()
     joints = {}
     for j in range(model0.njnt):
-        if model0.jnt_bodyid[j] in set(handle0.ppe_item.bodies) and model0.jnt_type[j] != 0:
+        # Only the carried subtree: parts mounted on the person's limbs (a
+        # coverall's sleeves) are left with the person.
+        if model0.jnt_type[j] != 0 and _in_subtree(model0, int(model0.jnt_bodyid[j]), root_body):
             joints[CARRIED + model0.joint(j).name] = float(data0.qpos[model0.jnt_qposadr[j]])
     if joints:
         freeze_joints(spec, reference, joints)
@@ -344,7 +354,9 @@ def build_planning_model(
     tool_names = {arm: model0.site(ids.tool_site).name for arm, ids in handle0.arms.items()}
     if moving == "robot":
         site_names = list(tool_names.values())
-        body_names = [CARRIED + model0.body(b).name for b in handle0.ppe_item.bodies]
+        root = int(handle0.ppe_item.bodies[0])
+        body_names = [CARRIED + model0.body(b).name for b in handle0.ppe_item.bodies
+                      if _in_subtree(model0, int(b), root)]
     else:
         site_names = [model0.site(s).name for s in handle0.human.face_sites] + [
             model0.site(s).name for side in handle0.human.hand_sites.values() for s in side]

@@ -87,7 +87,7 @@ from doffsim.pipelines.transfer import (
     planning_grid,
 )
 from doffsim.plan import Plan
-from doffsim.process import ProcessedSegment
+from doffsim.process import ProcessedSegment, ties_opened_before
 from doffsim.reachability import ReachabilityMap
 from doffsim.robot import names as robot_names
 from doffsim.scene import TASK_TOOLS, build_scene
@@ -262,6 +262,7 @@ class SupportSetup:
     path_intrusion: float
     stances_tried: tuple[Stance, ...]
     stance_search: object = field(default=None)
+    opened_ties: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -821,6 +822,7 @@ def build_support(
         and (search_result is None or bool(search_result.feasible)),
         ik_error=err_p, ik_rotation_error=err_r, path_intrusion=robot.intrusion,
         stances_tried=tuple(r.stance for r, _ in tried), stance_search=search_result,
+        opened_ties=ties_opened_before(demo, processed.segment.start_index),
     )
 
 
@@ -1089,4 +1091,5 @@ def support_plan(solution: SupportSolution, segment: int = 0) -> Plan:
         tools=tools, segment=segment, times=times, human_qpos=human, robot_qpos=robot,
         events=tuple(events), costs=solution.costs, feasible=setup.feasible,
         history=np.array([r.best_cost for r in solution.result.history]),
+        opened_ties=setup.opened_ties,
     )

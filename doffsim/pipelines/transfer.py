@@ -67,7 +67,7 @@ from doffsim.pipelines.retime import (
     retime_indices,
 )
 from doffsim.plan import Plan
-from doffsim.process import ProcessedSegment
+from doffsim.process import ProcessedSegment, ties_opened_before
 from doffsim.reachability import ReachabilityMap
 from doffsim.robot import names as robot_names
 from doffsim.scene import ROBOT_BIN_CENTRE, TASK_TOOLS, build_scene
@@ -180,6 +180,7 @@ class TransferSetup:
     joint_speed_ratio: float
     approach_intrusion: float | None = None
     stance_search: object = field(default=None)
+    opened_ties: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -424,6 +425,7 @@ def build_transfer(
         and (search_result is None or bool(search_result.feasible)),
         ik_errors=worst, joint_speed_ratio=speed_ratio, approach_intrusion=intrusion,
         stance_search=search_result,
+        opened_ties=ties_opened_before(demo, processed.segment.start_index),
     )
 
 
@@ -783,4 +785,5 @@ def transfer_plan(solution: TransferSolution, segment: int = 0) -> Plan:
         human_qpos=np.repeat(setup.q_human[None], n, axis=0), robot_qpos=robot,
         events=tuple(events), costs=solution.costs, feasible=setup.feasible,
         history=np.array([r.best_cost for r in solution.result.history]),
+        opened_ties=setup.opened_ties,
     )
