@@ -44,6 +44,10 @@ import doffsim
 from doffsim.paths import baxter_mjcf_dir
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))  # the sibling benchmark scripts
+import stance_search  # noqa: E402
+from stance_search import show  # noqa: E402
+
 RESULTS = HERE / "results.json"
 THREADS = 2  #: Rollout threads (the 2-core machines the targets are for).
 SUBJECT = "p50-female"
@@ -57,12 +61,6 @@ def _timed(fn) -> float:
     start = time.perf_counter()
     fn()
     return time.perf_counter() - start
-
-
-def _show(name: str, value) -> None:
-    if isinstance(value, float):
-        value = f"{value:.4g}"
-    print(f"{name}: {value}", flush=True)
 
 
 def _loop_rate(model: mujoco.MjModel, data: mujoco.MjData, steps: int = 2000) -> float:
@@ -236,7 +234,7 @@ def main() -> None:
 
     def put(name: str, value) -> None:
         results[name] = value
-        _show(name, value)
+        show(name, value)
 
     put("cpu_count", os.cpu_count())
     scene_figures(put)
@@ -244,9 +242,6 @@ def main() -> None:
     optimizer_figures(put)
     plan_figures(put)
     if not args.skip_stance_search:
-        sys.path.insert(0, str(HERE))
-        import stance_search
-
         stance_search.figures(show=put)
     if args.study or args.scaling:
         ten = _study_seconds(10)

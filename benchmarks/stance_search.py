@@ -48,7 +48,8 @@ WAYPOINTS = 60
 TASK = "goggles"
 
 
-def _print(name: str, value) -> None:
+def show(name: str, value) -> None:
+    """Prints one figure as ``name: value`` (floats to 4 significant digits)."""
     if isinstance(value, float):
         value = f"{value:.4g}"
     print(f"{name}: {value}", flush=True)
@@ -95,7 +96,7 @@ def compare(name: str, targets, grid, tools, reach_map, ik, plot_dir: Path | Non
     return out
 
 
-def figures(plot_dir: Path | None = None, show=_print) -> dict:
+def figures(plot_dir: Path | None = None, show=show) -> dict:
     """Every figure of this benchmark (``show`` prints each as it is measured)."""
     results = {}
 

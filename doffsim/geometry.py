@@ -38,6 +38,17 @@ def from_pos_quat(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
     return T
 
 
+def from_pos_mat(pos: np.ndarray, mat: np.ndarray) -> np.ndarray:
+    """Homogeneous transform (4, 4) from a position (3,) and a rotation matrix (9,) or (3, 3).
+
+    MuJoCo's ``xpos``/``xmat`` (and ``site_xpos``/``site_xmat``) rows, for one frame.
+    """
+    T = np.eye(4)
+    T[:3, :3] = np.asarray(mat).reshape(3, 3)
+    T[:3, 3] = pos
+    return T
+
+
 def rotation_log(R: np.ndarray) -> np.ndarray:
     """Rotation vectors (..., 3) [rad] of rotation matrices (..., 3, 3)."""
     trace = np.einsum("...ii->...", R)

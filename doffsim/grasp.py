@@ -24,6 +24,8 @@ GRASPERS = ("human/left", "human/right", "robot/left", "robot/right")
 HUMAN_PREFIX = "human/"
 PPE_PREFIX = "ppe/"
 WELD_SOLREF = (0.004, 1.0)
+#: Index of a weld's torque scale in ``eq_data`` (anchor 3, relative pose 7, torque scale).
+WELD_TORQUESCALE = 10
 #: Default largest grasper-to-site distance for a grasp [m].
 MAX_GRASP_DISTANCE = 0.03
 
@@ -116,15 +118,25 @@ def _pose(xpos: np.ndarray, xquat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def grasp(
-    data: mujoco.MjData, grasper: str, ppe_site: str, max_distance: float = MAX_GRASP_DISTANCE
+    data: mujoco.MjData,
+    grasper: str,
+    ppe_site: str,
+    max_distance: float = MAX_GRASP_DISTANCE,
+    pinch: bool = False,
 ) -> int:
     """Makes ``grasper`` hold the PPE body that carries ``ppe_site``.
+
+    A firm grasp holds the body's pose relative to the grasper. A pinch holds
+    only the site's point (the weld's anchor at the site, torque scale 0), so
+    the part turns in the fingers as pinched fabric does. Grasping a body the
+    grasper already holds changes the grip where the part is now.
 
     Args:
         data: The simulation (its model must come from ``build_scene`` with a PPE item).
         grasper: One of :data:`GRASPERS`.
         ppe_site: A grasp site of the item, e.g. ``"strap_back"`` (``"ppe/"`` optional).
         max_distance: Refuse the grasp beyond this grasper-to-site distance [m].
+        pinch: Hold the site's point only.
 
     Returns:
         The id of the weld switched on.
@@ -159,9 +171,13 @@ def grasp(
     mujoco.mju_rotVecQuat(rel_pos, p2 - p1, q1_inv)
     rel_quat = np.empty(4)
     mujoco.mju_mulQuat(rel_quat, q1_inv, q2)
-    model.eq_data[eq, 0:3] = 0.0
-    model.eq_data[eq, 3:6] = rel_pos
+    anchor = model.site_pos[site].copy() if pinch else np.zeros(3)  # on the PPE body
+    held = np.empty(3)  # where the anchor sits in the grasper's frame
+    mujoco.mju_rotVecQuat(held, anchor, rel_quat)
+    model.eq_data[eq, 0:3] = anchor
+    model.eq_data[eq, 3:6] = rel_pos + held
     model.eq_data[eq, 6:10] = rel_quat
+    model.eq_data[eq, WELD_TORQUESCALE] = 0.0 if pinch else 1.0
     data.eq_active[eq] = 1
     return eq
 

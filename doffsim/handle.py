@@ -34,6 +34,15 @@ def ids_of(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...]) -
     return readonly(out)
 
 
+def descends(model: mujoco.MjModel, body: int, root: int) -> bool:
+    """Whether ``body`` is ``root`` or in its subtree."""
+    while body > 0:
+        if body == root:
+            return True
+        body = int(model.body_parentid[body])
+    return False
+
+
 def readonly(array: np.ndarray) -> np.ndarray:
     """The array, made read-only (ids and home states must not be mutated)."""
     array = np.asarray(array)

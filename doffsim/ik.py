@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from doffsim.errors import unknown_name
+from doffsim.handle import descends
 from doffsim.robot import names
 from doffsim.robot.baxter import check_tools, home_configuration, load_baxter_spec
 from doffsim.validation import real_array
@@ -250,7 +251,7 @@ def _collision_pairs(model: mujoco.MjModel) -> list[tuple[list[int], list[int]]]
         arms[arm] = {
             b
             for b in range(model.nbody)
-            if _descends(model, b, root) and not model.body(b).name.endswith("shoulder")
+            if descends(model, b, root) and not model.body(b).name.endswith("shoulder")
         }
     pairs = [(collision_geoms(arms[arm]), collision_geoms(static)) for arm in names.ARMS]
     pairs.append((collision_geoms(arms["left"]), collision_geoms(arms["right"])))
@@ -259,17 +260,9 @@ def _collision_pairs(model: mujoco.MjModel) -> list[tuple[list[int], list[int]]]
                  for arm in names.ARMS for link in ("upper", "lower")}
     for arm in names.ARMS:
         distal = {b for b in range(model.nbody)
-                  if _descends(model, b, model.body(f"{arm}_upper_forearm").id)}
+                  if descends(model, b, model.body(f"{arm}_upper_forearm").id)}
         pairs.append((collision_geoms(distal), collision_geoms(shoulders)))
     return pairs
-
-
-def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:
-    while body > 0:
-        if body == root:
-            return True
-        body = int(model.body_parentid[body])
-    return False
 
 
 def set_arm(model: mujoco.MjModel, data: mujoco.MjData, handle, arm: str, q: np.ndarray) -> None:

@@ -22,7 +22,7 @@ from doffsim.human.names import JOINTS
 from doffsim.ppe import PPE_ITEMS
 from doffsim.robot import names as robot_names
 from doffsim.stance import Stance
-from doffsim.validation import real_array, real_scalar
+from doffsim.validation import frozen64, real_array, real_scalar
 
 #: The two assistance variants of the thesis (§5): the robot pulls the PPE
 #: off a still person, or holds it still while the person moves out.
@@ -101,7 +101,7 @@ class Plan:
         if isinstance(self.segment, bool) or int(self.segment) != self.segment or self.segment < 0:
             raise InvalidValueError(f"segment must be an index >= 0; got {self.segment!r}")
         object.__setattr__(self, "segment", int(self.segment))
-        times = _frozen(real_array("times", self.times, "an array (n,) of times [s]"))
+        times = frozen64(real_array("times", self.times, "an array (n,) of times [s]"))
         if times.ndim != 1 or times.size < 2:
             raise InvalidValueError(f"times must be (n,) with n >= 2 [s]; got shape {times.shape}")
         bad = np.flatnonzero(~(times[1:] > times[:-1]))
@@ -131,7 +131,7 @@ class Plan:
                       for k, v in dict(getattr(self, name)).items()}
             object.__setattr__(self, name, MappingProxyType(values))
         object.__setattr__(self, "feasible", bool(self.feasible))
-        history = _frozen(real_array("history", self.history, "an array (k,) of costs"))
+        history = frozen64(real_array("history", self.history, "an array (k,) of costs"))
         if history.ndim != 1:
             raise InvalidValueError(f"history must be (k,); got shape {history.shape}")
         object.__setattr__(self, "history", history)
@@ -174,10 +174,4 @@ def _shaped(name: str, value: object, shape: tuple[int, int]) -> np.ndarray:
     arr = real_array(name, value, f"an array {shape}")
     if arr.shape != shape:
         raise InvalidValueError(f"{name} must have shape {shape}; got {arr.shape}")
-    return _frozen(arr)
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    out = np.array(a, dtype=np.float64)
-    out.setflags(write=False)
-    return out
+    return frozen64(arr)

@@ -60,7 +60,7 @@ from doffsim.human.names import BODIES
 from doffsim.metrics.deviation import turning_angles
 from doffsim.ppe.state import COLLAPSED_WITHIN
 from doffsim.segment import MIN_DURATION, Segment, segment_demonstration
-from doffsim.validation import real_array, real_scalar
+from doffsim.validation import frozen, real_array, real_scalar
 
 #: Default direction-change threshold ε_a [rad]: 30°. A hand pulling a strap
 #: back and then lifting it over the head turns by 60–90° at the corner;
@@ -721,30 +721,23 @@ def _process(
     q0 = np.asarray(demo.human_qpos, dtype=np.float64)[segment.start_index]
     return ProcessedSegment(
         segment=segment,
-        times=_frozen(times),
+        times=frozen(times),
         body=body,
         body_distances=MappingProxyType(distances),
-        T_world_body=_frozen(T_world_body),
-        T_world_part=_frozen(T_world_part),
-        T_body_part=_frozen(purified.T_body_part),
-        goal_T_body_part=_frozen(purified.T_body_part[-1]),
+        T_world_body=frozen(T_world_body),
+        T_world_part=frozen(T_world_part),
+        T_body_part=frozen(purified.T_body_part),
+        goal_T_body_part=frozen(purified.T_body_part[-1]),
         joint_names=tuple(handle.human.joint_names),
-        q_neutral=_frozen(_full_configuration(handle, demo.joint_names, q0)),
-        T_transfer=_frozen(purified.T_transfer),
-        T_support=_frozen(purified.T_support),
+        q_neutral=frozen(_full_configuration(handle, demo.joint_names, q0)),
+        T_transfer=frozen(purified.T_transfer),
+        T_support=frozen(purified.T_support),
         changepoint=int(changepoint),
         changepoint_source=source,
         removal=removal,
         placement=placement,
-        critical_points=CriticalPoints(_frozen(critical.removal), _frozen(critical.placement)),
+        critical_points=CriticalPoints(frozen(critical.removal), frozen(critical.placement)),
     )
-
-
-def _frozen(array: np.ndarray) -> np.ndarray:
-    """A read-only copy of ``array``."""
-    out = np.array(array, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 def _check_segment(demo: Demonstration, segment: Segment) -> None:

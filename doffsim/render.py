@@ -36,6 +36,42 @@ VIEWS = {
 }
 
 
+def free_camera(lookat: np.ndarray, view: str) -> mujoco.MjvCamera:
+    """A free camera on one of :data:`VIEWS`, looking at ``lookat`` (world frame) [m].
+
+    Raises:
+        UnknownNameError: For an unknown view.
+    """
+    if view not in VIEWS:
+        raise unknown_name("view", view, VIEWS)
+    camera = mujoco.MjvCamera()
+    camera.lookat[:] = lookat
+    camera.azimuth, camera.elevation, camera.distance = VIEWS[view]
+    return camera
+
+
+def open_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    """An offscreen renderer of ``width`` × ``height`` pixels (use it as a context manager).
+
+    Raises:
+        DoffsimError: For a size beyond the model's offscreen buffer, or no
+            OpenGL context (set MUJOCO_GL=egl when headless).
+    """
+    limit = (model.vis.global_.offwidth, model.vis.global_.offheight)
+    if not (0 < width <= limit[0] and 0 < height <= limit[1]):
+        raise DoffsimError(
+            f"image size {width}x{height} is not valid; the model's offscreen buffer "
+            f"allows up to {limit[0]}x{limit[1]} pixels"
+        )
+    try:
+        return mujoco.Renderer(model, height, width)
+    except Exception as exc:  # MuJoCo raises FatalError and others without a display.
+        raise DoffsimError(
+            f"no OpenGL context for rendering ({exc}); run headless with MUJOCO_GL=egl "
+            f"(MUJOCO_GL is {os.environ.get('MUJOCO_GL', 'unset')})"
+        ) from exc
+
+
 def render_image(
     model: mujoco.MjModel,
     data: mujoco.MjData,
@@ -63,25 +99,8 @@ def render_image(
         DoffsimError: For an unknown view, a size beyond the offscreen
             buffer, or no OpenGL context (set MUJOCO_GL=egl when headless).
     """
-    if view not in VIEWS:
-        raise unknown_name("view", view, VIEWS)
-    limit = (model.vis.global_.offwidth, model.vis.global_.offheight)
-    if not (0 < width <= limit[0] and 0 < height <= limit[1]):
-        raise DoffsimError(
-            f"image size {width}x{height} is not valid; the model's offscreen buffer "
-            f"allows up to {limit[0]}x{limit[1]} pixels"
-        )
-    try:
-        renderer = mujoco.Renderer(model, height, width)
-    except Exception as exc:  # MuJoCo raises FatalError and others without a display.
-        raise DoffsimError(
-            f"no OpenGL context for rendering ({exc}); run headless with MUJOCO_GL=egl "
-            f"(MUJOCO_GL is {os.environ.get('MUJOCO_GL', 'unset')})"
-        ) from exc
-    with renderer:
-        camera = mujoco.MjvCamera()
-        camera.lookat[:] = lookat
-        camera.azimuth, camera.elevation, camera.distance = VIEWS[view]
+    camera = free_camera(lookat, view)
+    with open_renderer(model, width, height) as renderer:
         option = mujoco.MjvOption()
         option.geomgroup[:] = [1, 1, 1, int(show_collision), 0, 0]
         saved = None

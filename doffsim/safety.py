@@ -115,9 +115,7 @@ class SafetyMonitor:
         self._regions = {b: self._fixed_region(b) for b in human_prefix_bodies}
         # The regions a contact on each body can fall in: a force below all of
         # their peaks so far changes no report, and needs no region lookup.
-        self._candidates = {b: (r,) if r else ("face", "skull_forehead") if b == self._head
-                            else ("neck", "back_shoulders", "chest", "abdomen")
-                            for b, r in self._regions.items()}
+        self._candidates = {b: self._possible_regions(b) for b in self._regions}
         self._chest_z = 0.5 * (handle.subject.trunk_length - handle.subject.pelvis_height)
         self._robot_welds = np.array([eq for (grasper, _), eq in handle.welds.items()
                                       if grasper.startswith("robot/")], dtype=np.int64)
@@ -143,6 +141,14 @@ class SafetyMonitor:
                     if any(k in self.model.body(self.model.geom_bodyid[g]).name
                            for k in ("forearm", "wrist", "hand", "gripper", "finger", "suction"))]
         return [(r, h) for r in arm_tips for h in self._human_geoms]
+
+    def _possible_regions(self, body: int) -> tuple[str, ...]:
+        """The regions :meth:`region` can give for a point on ``body``."""
+        if self._regions[body] is not None:
+            return (self._regions[body],)
+        if body == self._head:
+            return ("face", "skull_forehead")
+        return ("neck", "back_shoulders", "chest", "abdomen")
 
     def _fixed_region(self, body: int) -> str | None:
         """The region of a body other than the head and torso (None for those two)."""

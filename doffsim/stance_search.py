@@ -87,7 +87,7 @@ from doffsim.reachability import (
 from doffsim.robot import names
 from doffsim.robot.baxter import check_tools
 from doffsim.stance import PEDESTAL_FOOTPRINT, Stance, check_stance, stance_to_world
-from doffsim.validation import real_array
+from doffsim.validation import frozen, real_array
 
 #: The grasp site each robot arm holds in the transfer motion of each task
 #: (the thesis' Table 7.1: one suction cup for the eyewear, two grippers for
@@ -755,7 +755,7 @@ def _search(
         status[s] = FEASIBLE
         trajectories[int(s)] = MappingProxyType(
             {
-                arm: ArmTrajectory(*(_frozen(a) for a in (c.q, c.position_error, c.rotation_error)))
+                arm: ArmTrajectory(*(frozen(a) for a in (c.q, c.position_error, c.rotation_error)))
                 for arm, c in chains.items()
             }
         )
@@ -792,7 +792,7 @@ def _search(
             for k, s in enumerate(fits):
                 per_arm = {
                     arm: ArmTrajectory(
-                        _frozen(r.q[k]), _frozen(r.position_error[k]), _frozen(r.rotation_error[k])
+                        frozen(r.q[k]), frozen(r.position_error[k]), frozen(r.rotation_error[k])
                     )
                     for arm, r in results.items()
                 }
@@ -822,12 +822,6 @@ def _search(
         ik_solves=solver.solves,
         ik_iterations=solver.iterations,
     )
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a)
-    a.setflags(write=False)
-    return a
 
 
 def _choose(

@@ -295,13 +295,9 @@ def _record(path: Path, execution, plan, eps_d: float) -> None:
 
 
 def _record_demo(path: Path, demo, processed, eps_d: float) -> None:
-    from doffsim.handle import PPE_PREFIX
-    from doffsim.scene import build_scene
+    from doffsim.demo.replay import demonstration_scene
 
-    model, handle = build_scene(demo.subject.anthropometry, demo.stance, ppe=demo.task)
-    qpos = np.repeat(handle.home_qpos[None], demo.n_frames, axis=0)
-    qpos[:, handle.human.qpos] = demo.full_qpos()
-    bodies = [model.body(PPE_PREFIX + part).id for part in demo.part_names]
+    model, handle, qpos, bodies = demonstration_scene(demo)
     markers = {"events/grasps": ([e.time for e in demo.grasp_events],
                                  [f"{e.grasper} {e.action} {e.site}" for e in demo.grasp_events])}
     seg_t, seg_l = [], []

@@ -58,3 +58,15 @@ def real_scalar(
     if not ok:
         raise InvalidValueError(f"{name} must be {accepted}; got {value!r}")
     return float(arr)
+
+
+def frozen(values: object, dtype: object = None) -> np.ndarray:
+    """A read-only copy of ``values`` (as ``dtype`` if given)."""
+    out = np.array(values, dtype=dtype, copy=True)
+    out.setflags(write=False)
+    return out
+
+
+def frozen64(values: object) -> np.ndarray:
+    """A read-only float64 copy of ``values``."""
+    return frozen(values, np.float64)

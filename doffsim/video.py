@@ -26,7 +26,7 @@ from PIL import Image, ImageDraw
 
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.paths import write_atomically
-from doffsim.render import VIEWS
+from doffsim.render import VIEWS, free_camera, open_renderer
 
 #: Frames per second of the videos (software GL renders ~15 frames/s of
 #: 640 × 480 without shadows on a 2-core machine).
@@ -64,15 +64,11 @@ def _lookat(stance) -> np.ndarray:
 
 def demonstration_clip(demo, label: str = "unassisted") -> Clip:
     """The unassisted demonstration in its own scene (parts at their recorded poses)."""
-    from doffsim.handle import PPE_PREFIX
-    from doffsim.scene import build_scene
+    from doffsim.demo.replay import demonstration_scene
 
-    model, handle = build_scene(demo.subject.anthropometry, demo.stance, ppe=demo.task)
-    qpos = np.repeat(handle.home_qpos[None], demo.n_frames, axis=0)
-    qpos[:, handle.human.qpos] = demo.full_qpos()
-    bodies = tuple(model.body(PPE_PREFIX + part).id for part in demo.part_names)
-    return Clip(model, np.asarray(demo.times), qpos, label, _lookat(demo.stance),
-                bodies, np.asarray(demo.part_poses))
+    scene = demonstration_scene(demo)
+    return Clip(scene.model, np.asarray(demo.times), scene.qpos, label, _lookat(demo.stance),
+                scene.part_bodies, np.asarray(demo.part_poses))
 
 
 def execution_clip(execution, label: str) -> Clip:
@@ -98,24 +94,12 @@ def _set_part_poses(model: mujoco.MjModel, data: mujoco.MjData, bodies: Sequence
 def _frames(clip: Clip, clock: np.ndarray, view: str, width: int, height: int) -> Iterator:
     """The clip's images at the clock's times (the frame at or before each time)."""
     model = clip.model
-    limit = (model.vis.global_.offwidth, model.vis.global_.offheight)
-    if width > limit[0] or height > limit[1]:
-        raise InvalidValueError(f"panel {width}x{height} exceeds the model's offscreen buffer "
-                                f"{limit[0]}x{limit[1]}")
     data = mujoco.MjData(model)
     index = np.clip(np.searchsorted(clip.times, clock, side="right") - 1, 0, clip.times.size - 1)
-    try:
-        renderer = mujoco.Renderer(model, height, width)
-    except Exception as exc:  # MuJoCo raises FatalError and others without a display.
-        raise DoffsimError(f"no OpenGL context for rendering ({exc}); run headless with "
-                           f"MUJOCO_GL=egl (MUJOCO_GL is {os.environ.get('MUJOCO_GL', 'unset')})"
-                           ) from exc
-    camera = mujoco.MjvCamera()
-    camera.lookat[:] = clip.lookat
-    camera.azimuth, camera.elevation, camera.distance = VIEWS[view]
+    camera = free_camera(clip.lookat, view)
     option = mujoco.MjvOption()
     option.geomgroup[:] = [1, 1, 1, 0, 0, 0]
-    with renderer:
+    with open_renderer(model, width, height) as renderer:
         for i in index:
             data.qpos[:] = clip.qpos[i]
             mujoco.mj_kinematics(model, data)

@@ -1,6 +1,7 @@
 """Batched SE(3) helpers agree with mink.lie (the reference) and with their own inverses."""
 
 import mink
+import mujoco
 import numpy as np
 import pytest
 
@@ -75,3 +76,13 @@ def test_interpolate_transforms_hits_frames_and_midpoints(transforms):
     full = geometry.rotation_log((T[0][:3, :3].T @ T[1][:3, :3])[None])[0]
     np.testing.assert_allclose(geometry.rotation_log(rel[None])[0], full / 2, atol=1e-9)
     np.testing.assert_allclose(mid[:3, 3], (T[0][:3, 3] + T[1][:3, 3]) / 2, atol=1e-12)
+
+
+def test_from_pos_mat_matches_from_pos_quat():
+    quat = np.array([0.9, 0.1, -0.3, 0.3])
+    quat /= np.linalg.norm(quat)
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, quat)
+    pos = np.array([0.1, -0.2, 0.3])
+    np.testing.assert_allclose(geometry.from_pos_mat(pos, R),
+                               geometry.from_pos_quat(pos, quat), atol=1e-12)

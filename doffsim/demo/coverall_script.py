@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 
+from doffsim.demo.postures import ARMS_DOWN, ARMS_FORWARD
 from doffsim.demo.script import (
     Event,
     Grasp,
@@ -198,8 +199,6 @@ def coverall() -> tuple[Step, ...]:
     See the module docstring for why it goes over the head rather than down
     to the ankles (the rigid shell's shoulder pads).
     """
-    from doffsim.demo.scripts import ARMS_DOWN, ARMS_FORWARD  # scripts imports this module
-
     return (
         *_unzip(),
         *_off_the_shoulders(),

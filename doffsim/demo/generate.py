@@ -66,8 +66,6 @@ PALM_ORIENTATION_COST = 0.05
 #: A hand that already holds a site changes its grip wherever the part is in it,
 #: as long as that is within this [m] (the weld gives a few cm under load).
 REGRIP_REACH = 0.1
-#: Index of a weld's torque scale in ``eq_data`` (anchor 3, relpose 7, torquescale).
-WELD_TORQUESCALE = 10
 #: Corrective reaches before a grasp (people correct a reach by sight), and
 #: their duration [s].
 CORRECTIONS = 3
@@ -126,7 +124,6 @@ class _Runner:
         self.part_bodies = list(handle.ppe_item.bodies)
         self.part_names = tuple(model.body(b).name[len(PPE_PREFIX) :] for b in self.part_bodies)
         self.events: list[GraspEvent] = []
-        self._torquescale: dict[int, float] = {}  # each weld's own, restored after a pinch
         self.frames: dict[str, list] = {
             "t": [],
             "q": [],
@@ -247,8 +244,7 @@ class _Runner:
         if body in held_by(self.data, grasper):
             # Already held there: the hand changes its grip without letting go
             # (where the part is in the hand now, however far the weld gave).
-            eq = grasp(self.data, grasper, step.site, max_distance=REGRIP_REACH)
-            self._grip(eq, site, step.pinch)
+            grasp(self.data, grasper, step.site, max_distance=REGRIP_REACH, pinch=step.pinch)
             return
         for _ in range(CORRECTIONS):
             gap = np.linalg.norm(self.data.site_xpos[hand] - self.data.site_xpos[site])
@@ -259,34 +255,13 @@ class _Runner:
                 noise=False,
             )
         try:
-            eq = grasp(self.data, grasper, step.site, max_distance=GRASP_REACH)
+            grasp(self.data, grasper, step.site, max_distance=GRASP_REACH, pinch=step.pinch)
         except GraspError as exc:
             raise ScriptError(
                 f"{self.handle.ppe}: the scripted {step.side} hand missed {step.site}: {exc}"
             ) from exc
-        self._grip(eq, site, step.pinch)
         part = self.model.body(int(self.model.site_bodyid[site])).name[len(PPE_PREFIX) :]
         self.events.append(GraspEvent(self.data.time, grasper, step.site, part, "grasp"))
-
-    def _grip(self, eq: int, site: int, pinch: bool) -> None:
-        """A firm grip (the weld as ``grasp`` set it) or a pinch at the site.
-
-        A pinch welds the site's point only: the weld's anchor moves to the
-        site and its torque scale is 0, so the part turns in the fingers.
-        """
-        model = self.model
-        if eq not in self._torquescale:
-            self._torquescale[eq] = float(model.eq_data[eq, WELD_TORQUESCALE])
-        model.eq_data[eq, WELD_TORQUESCALE] = 0.0 if pinch else self._torquescale[eq]
-        if pinch:
-            # The weld holds its anchor (eq_data 0:3, in the part's frame) at
-            # the point eq_data 3:6 of the hand's frame; ``grasp`` anchored the
-            # part's origin at its pose in the hand (eq_data 3:10).
-            anchor = model.site_pos[site].copy()  # the site in the part's frame
-            offset = np.empty(3)
-            mujoco.mju_rotVecQuat(offset, anchor, model.eq_data[eq, 6:10])
-            model.eq_data[eq, 0:3] = anchor
-            model.eq_data[eq, 3:6] += offset
 
     def demonstration(self, task: str, stance: Stance) -> Demonstration:
         check_warnings(self.data, f"the {task} demonstration")

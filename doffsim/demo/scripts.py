@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 from doffsim.demo.coverall_script import coverall
+from doffsim.demo.postures import ARMS_DOWN, ARMS_FORWARD, ARMS_RELAXED, arm_posture
 from doffsim.demo.script import (
     Grasp,
     Move,
@@ -32,20 +33,6 @@ deg = math.radians
 #: (``doffsim.scene.PERSON_BIN_CENTRE``) [m, stance frame].
 BIN = (PERSON_BIN_CENTRE[0], PERSON_BIN_CENTRE[1], 0.85)
 
-#: Rest posture of both arms: all arm joints at 0 (hanging).
-ARMS_DOWN = {
-    f"{side}_{kind}": 0.0
-    for side in ("left", "right")
-    for kind in (
-        "shoulder_flexion",
-        "shoulder_abduction",
-        "shoulder_rotation",
-        "elbow_flexion",
-        "wrist_flexion",
-        "wrist_deviation",
-    )
-}
-
 #: A right arm raised to reach the back of the head (an IK seed).
 RIGHT_ARM_OVERHEAD = {
     "right_shoulder_flexion": deg(150),
@@ -58,11 +45,6 @@ RIGHT_ARM_OVERHEAD = {
 def _both(target) -> dict[str, Target]:
     """Both hands' targets from ``target(side)``."""
     return {side: target(side) for side in ("left", "right")}
-
-
-def _arms(**angles: float) -> dict[str, float]:
-    """The same arm joint angles [deg] on both sides, as a posture [rad]."""
-    return {f"{side}_{kind}": deg(v) for side in ("left", "right") for kind, v in angles.items()}
 
 
 def _held(sites: dict[str, str], offset: tuple[float, float, float], frame: str) -> dict:
@@ -133,7 +115,7 @@ def faceshield() -> tuple[Step, ...]:
 #: take its sides at the waist with the elbows bent (an IK seed and rest
 #: posture [deg]).
 APRON_LEAN = deg(25)
-APRON_REACH = _arms(shoulder_abduction=20, elbow_flexion=90)
+APRON_REACH = arm_posture(shoulder_abduction=20, elbow_flexion=90)
 #: The hands let go of it with the body turned toward the bin (at the
 #: person's right front, 45 deg) [rad], then step back and to the left from
 #: it [m] (out of reach of anything that slides off the bin's rim).
@@ -148,18 +130,21 @@ APRON_INTO_BIN = 0.25
 #: (its hem in the bin) away from the person before they let go. Without it
 #: ~1 drop in 10 fell back over the near rim onto the feet (42 subjects).
 APRON_TIP = (0.2, 0.0)
-#: Arms hanging a little away from the body [deg]: straight down, the
-#: forearms of broad-hipped subjects already sit 12-16 mm inside the pelvis.
-ARMS_RELAXED = {**ARMS_DOWN, **_arms(shoulder_abduction=5)}
-#: Both arms forward, out of the way of a falling item [deg].
-ARMS_FORWARD = _arms(
-    shoulder_flexion=60,
-    shoulder_abduction=25,
-    shoulder_rotation=0,
-    elbow_flexion=60,
-    wrist_flexion=0,
-    wrist_deviation=0,
-)
+def _turn_back_and_rest() -> tuple[Step, ...]:
+    """The end of a two-hand item: turn back from the bin upright, arms down."""
+    return (
+        Move(
+            {},
+            {
+                **arm_posture(shoulder_flexion=30, shoulder_abduction=25),
+                "root_yaw": 0.0,
+                "lumbar_flexion": 0.0,
+            },
+            1.0,
+            "turn back",
+        ),
+        Move({}, ARMS_RELAXED, 0.8, "arms down"),
+    )
 
 
 def _toward_bin(distance: float, up: float) -> tuple[float, float, float]:
@@ -238,17 +223,7 @@ def apron() -> tuple[Step, ...]:
             {}, {**ARMS_FORWARD, **STEP_BACK}, 0.6, "hands out of its way, step back from the bin"
         ),
         Wait(0.3, "let it fall"),
-        Move(
-            {},
-            {
-                **_arms(shoulder_flexion=30, shoulder_abduction=25),
-                "root_yaw": 0.0,
-                "lumbar_flexion": 0.0,
-            },
-            1.0,
-            "turn back",
-        ),
-        Move({}, ARMS_RELAXED, 0.8, "arms down"),
+        *_turn_back_and_rest(),
     )
 
 
@@ -257,7 +232,7 @@ def apron() -> tuple[Step, ...]:
 #: in front and taken 1 cm short of it; the elbows bent (an IK seed and rest
 #: posture [deg]).
 HOOD_SITES = {"left": "fringe_left", "right": "fringe_right"}
-HOOD_REACH = _arms(shoulder_flexion=40, shoulder_abduction=10, elbow_flexion=100)
+HOOD_REACH = arm_posture(shoulder_flexion=40, shoulder_abduction=10, elbow_flexion=100)
 HOOD_APPROACH = 0.08
 HOOD_TAKE = 0.01
 #: The head tilts slightly forward (DOFFING_PROTOCOLS.md) [rad].
@@ -281,7 +256,7 @@ HOOD_AWAY = (0.20, 0.0, -0.15)
 #: right and forward (away from the body) [m, stance axes].
 HOOD_LEFT_ASIDE = {
     joint: value
-    for joint, value in _arms(
+    for joint, value in arm_posture(
         shoulder_flexion=30,
         shoulder_abduction=25,
         shoulder_rotation=0,
@@ -374,17 +349,7 @@ def hood() -> tuple[Step, ...]:
         Move({"right": in_stance(drop)}, {"lumbar_flexion": deg(20)}, 0.8, "lower it over the bin"),
         Release("right"),
         Wait(0.4, "let it fall"),
-        Move(
-            {},
-            {
-                **_arms(shoulder_flexion=30, shoulder_abduction=25),
-                "root_yaw": 0.0,
-                "lumbar_flexion": 0.0,
-            },
-            1.0,
-            "turn back",
-        ),
-        Move({}, ARMS_RELAXED, 0.8, "arms down"),
+        *_turn_back_and_rest(),
     )
 
 

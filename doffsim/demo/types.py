@@ -27,7 +27,7 @@ from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.names import JOINTS
 from doffsim.ppe import PPE_ITEMS
 from doffsim.stance import Stance
-from doffsim.validation import real_array, real_scalar
+from doffsim.validation import frozen, frozen64, real_array, real_scalar
 
 GRASP_ACTIONS = ("grasp", "release")
 #: Where a demonstration came from: simulated by doffsim, or recorded from a person.
@@ -256,7 +256,7 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
     stance = Stance.parse(raw)
     if not isinstance(demo.source, str) or demo.source not in SOURCES:
         raise InvalidValueError(f"source {demo.source!r} is not valid. Valid: {', '.join(SOURCES)}")
-    times = _frozen(real_array("times", demo.times, "an array (n,) of frame times [s]"))
+    times = frozen64(real_array("times", demo.times, "an array (n,) of frame times [s]"))
     if times.ndim != 1:
         raise InvalidValueError(f"times must have shape (n,); got shape {times.shape}")
     n = times.shape[0]
@@ -276,7 +276,7 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
     for joint in joint_names:
         if joint not in JOINTS:
             raise unknown_name("joint (in joint_names)", joint, JOINTS)
-    qpos = _frozen(
+    qpos = frozen64(
         real_array("human_qpos", demo.human_qpos, "an array (n, hd) of joint values [rad; m]")
     )
     if qpos.shape != (n, len(joint_names)):
@@ -285,7 +285,8 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
             f"and {len(joint_names)} joint names; got shape {qpos.shape}"
         )
     part_names = _names("part_names", demo.part_names)
-    poses = _frozen(real_array("part_poses", demo.part_poses, "an array (n, k, 4, 4) of poses [m]"))
+    poses = frozen64(
+        real_array("part_poses", demo.part_poses, "an array (n, k, 4, 4) of poses [m]"))
     if poses.shape != (n, len(part_names), 4, 4):
         raise InvalidValueError(
             f"part_poses must have shape (n, k, 4, 4) = ({n}, {len(part_names)}, 4, 4) for "
@@ -304,13 +305,6 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
         "grasp_events": events,
         "ppe_state": ppe_state,
     }
-
-
-def _frozen(arr: np.ndarray, dtype: object = np.float64) -> np.ndarray:
-    """A read-only copy of ``arr``."""
-    out = np.array(arr, dtype=dtype, copy=True)
-    out.setflags(write=False)
-    return out
 
 
 def _names(field_name: str, names: object) -> tuple[str, ...]:
@@ -452,5 +446,5 @@ def _ppe_state(state: object, n: int) -> MappingProxyType:
         if arr.dtype.kind == "f" and not np.isfinite(arr).all():
             i = int(np.argmax(~np.isfinite(arr)))
             raise InvalidValueError(f"{where} must be finite; got {arr[i]} at frame {i}")
-        out[name] = _frozen(arr, arr.dtype.newbyteorder("="))
+        out[name] = frozen(arr, arr.dtype.newbyteorder("="))
     return MappingProxyType(out)

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from doffsim import contacts
+from doffsim.handle import descends
 from doffsim.ik import ArmIK
 from doffsim.robot import names as robot_names
 
@@ -190,14 +191,5 @@ class PathCheck:
                 need[touch] = np.where(by_tool[touch], TOOL_ITEM_GAP, PATH_CLEARANCE)
             worst = max(worst, float(np.max(need - dist)))
         return max(worst, 0.0)
-
-
-def descends(model: mujoco.MjModel, body: int, root: int) -> bool:
-    """Whether ``body`` is ``root`` or in its subtree."""
-    while body > 0:
-        if body == root:
-            return True
-        body = int(model.body_parentid[body])
-    return False
 
 

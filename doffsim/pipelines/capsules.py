@@ -98,31 +98,28 @@ def nearest_capsule_distance(points: np.ndarray, capsules: Capsules) -> np.ndarr
         capsules: m >= 1 capsules.
     """
     p = np.asarray(points, dtype=float)
-    x, y, z = (np.ascontiguousarray(p[..., k]) for k in range(3))
+    coords = [np.ascontiguousarray(p[..., k]) for k in range(3)]
     best = np.full(p.shape[:-1], np.inf)
-    work = np.empty_like(best)
-    t = np.empty_like(best)
+    t, work, d = (np.empty_like(best) for _ in range(3))
     for a, b, r in zip(capsules.a, capsules.b, capsules.radius, strict=True):
         ab = b - a
         ab2 = max(float(ab @ ab), 1e-12)
-        # t = clip((p − a)·ab / |ab|², 0, 1); then |p − a − t ab|.
-        np.multiply(x, ab[0] / ab2, out=t)
-        t += y * (ab[1] / ab2)
-        t += z * (ab[2] / ab2)
-        t -= float(a @ ab) / ab2
+        # t = clip((p − a)·ab / |ab|², 0, 1), then d = |p − a − t ab| − r.
+        t.fill(-float(a @ ab) / ab2)
+        for c, ab_k in zip(coords, ab, strict=True):
+            np.multiply(c, ab_k / ab2, out=work)
+            t += work
         np.clip(t, 0.0, 1.0, out=t)
-        np.multiply(t, ab[0], out=work)
-        work += a[0]
-        np.subtract(x, work, out=work)
-        d2 = work * work
-        for k in (1, 2):
-            np.multiply(t, ab[k], out=work)
-            work += a[k]
-            np.subtract(y if k == 1 else z, work, out=work)
-            d2 += work * work
-        np.sqrt(d2, out=d2)
-        d2 -= r
-        np.minimum(best, d2, out=best)
+        d.fill(0.0)
+        for c, a_k, ab_k in zip(coords, a, ab, strict=True):
+            np.multiply(t, ab_k, out=work)
+            work += a_k
+            np.subtract(c, work, out=work)
+            work *= work
+            d += work
+        np.sqrt(d, out=d)
+        d -= r
+        np.minimum(best, d, out=best)
     return best
 
 

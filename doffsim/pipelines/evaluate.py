@@ -101,13 +101,8 @@ def executed_closure(execution: Execution) -> tuple[float, float]:
     for q in execution.qpos[start : end + 1]:
         data.qpos[:] = q
         mujoco.mj_kinematics(model, data)
-        T = []
-        for arm in plan.arms:
-            site = handle.arms[arm].tool_site
-            Ti = np.eye(4)
-            Ti[:3, :3] = data.site_xmat[site].reshape(3, 3)
-            Ti[:3, 3] = data.site_xpos[site]
-            T.append(Ti)
+        T = [geometry.from_pos_mat(data.site_xpos[s], data.site_xmat[s])
+             for s in (handle.arms[arm].tool_site for arm in plan.arms)]
         poses.append(geometry.inverse(T[0]) @ T[1])
     rel = np.array(poses)
     delta = geometry.inverse(rel[:1]) @ rel

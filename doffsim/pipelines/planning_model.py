@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from doffsim.grasp import grasp
-from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX
+from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX, descends
 from doffsim.human import names as human_names
 from doffsim.pipelines.capsules import Capsules, geom_capsules
 from doffsim.robot import names as robot_names
@@ -101,14 +101,6 @@ def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     out = np.empty(3)
     mujoco.mju_rotVecQuat(out, np.asarray(v, float), q)
     return out
-
-
-def _in_subtree(model: mujoco.MjModel, body: int, root: int) -> bool:
-    while body > 0:
-        if body == root:
-            return True
-        body = int(model.body_parentid[body])
-    return False
 
 
 def freeze_joints(spec: mujoco.MjSpec, reference: mujoco.MjModel,
@@ -225,7 +217,7 @@ def _carry_item(spec: mujoco.MjSpec, model0: mujoco.MjModel, data0: mujoco.MjDat
     for j in range(model0.njnt):
         # Only the carried subtree: parts mounted on the person's limbs (a
         # coverall's sleeves) are left with the person.
-        if model0.jnt_type[j] != 0 and _in_subtree(model0, int(model0.jnt_bodyid[j]), root_body):
+        if model0.jnt_type[j] != 0 and descends(model0, int(model0.jnt_bodyid[j]), root_body):
             joints[CARRIED + model0.joint(j).name] = float(data0.qpos[model0.jnt_qposadr[j]])
     if joints:
         freeze_joints(spec, reference, joints)
@@ -356,7 +348,7 @@ def build_planning_model(
         site_names = list(tool_names.values())
         root = int(handle0.ppe_item.bodies[0])
         body_names = [CARRIED + model0.body(b).name for b in handle0.ppe_item.bodies
-                      if _in_subtree(model0, int(b), root)]
+                      if descends(model0, int(b), root)]
     else:
         site_names = [model0.site(s).name for s in handle0.human.face_sites] + [
             model0.site(s).name for side in handle0.human.hand_sites.values() for s in side]

@@ -60,7 +60,7 @@ from doffsim import geometry
 from doffsim.demo.types import Demonstration, GraspEvent
 from doffsim.ergonomics.cost_field import COST_FIELD_DIMS, smoothed_reba_cost
 from doffsim.errors import DoffsimError, InvalidValueError
-from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX
+from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX, descends
 from doffsim.human import names as human_names
 from doffsim.human.model import build_human
 from doffsim.human_ik import ARM_SPEED, SPINE_SPEED
@@ -68,7 +68,7 @@ from doffsim.ik import ArmIK
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D, HANDS_TO_FACE_RATE_HZ
 from doffsim.optimize import OffsetSpline, OptimizationResult, build_problem, solve_cem
 from doffsim.optimize.rollout import RolloutEvaluator
-from doffsim.pipelines.approach import PathCheck, approach_trajectory, descends
+from doffsim.pipelines.approach import PathCheck, approach_trajectory
 from doffsim.pipelines.capsules import nearest_capsule_distance
 from doffsim.pipelines.planning_model import (
     STEPS_PER_FRAME,
@@ -80,10 +80,10 @@ from doffsim.pipelines.planning_model import (
 )
 from doffsim.pipelines.retime import geodesic_leg, interpolate_rows, joint_retime_indices
 from doffsim.pipelines.transfer import (
-    BIN_DROP,
     GRASP_GAP,
     IK_TOLERANCE,
     JOINT_SPEED_LIMITS,
+    drop_pose,
     planning_grid,
 )
 from doffsim.plan import Plan
@@ -93,6 +93,7 @@ from doffsim.robot import names as robot_names
 from doffsim.scene import TASK_TOOLS, build_scene
 from doffsim.stance import Stance, stance_to_world
 from doffsim.stance_search import FEASIBLE, TRANSFER_GRASP_SITES, StanceGrid, search_stances
+from doffsim.validation import frozen64
 
 #: Which PPE site each robot arm holds, per task: the same table as the
 #: transfer pipeline (Table 7.1).
@@ -283,19 +284,6 @@ class SupportSolution:
     result: OptimizationResult
 
 
-def _pose(xpos: np.ndarray, xmat: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = np.asarray(xmat).reshape(3, 3)
-    T[:3, 3] = xpos
-    return T
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    out = np.array(a, dtype=np.float64)
-    out.setflags(write=False)
-    return out
-
-
 def _robot_columns(arm: str) -> slice:
     start = 0 if arm == "left" else 7
     return slice(start, start + 7)
@@ -477,20 +465,6 @@ def _part_points(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> tuple
     return points[keep], radii[keep]
 
 
-def _drop_pose(T_world_tool: np.ndarray) -> np.ndarray:
-    """Above the robot's bin, tool z down, keeping the tool's heading about z (as transfer)."""
-    x = T_world_tool[:3, 0].copy()
-    x[2] = 0.0
-    if np.linalg.norm(x) < 1e-6:
-        x = np.array([1.0, 0.0, 0.0])
-    x /= np.linalg.norm(x)
-    z = np.array([0.0, 0.0, -1.0])
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-    T[:3, 3] = BIN_DROP
-    return T
-
-
 class _CarryIK:
     """Tool IK of the carry: ArmIK's model, task and limits, and the pairs it leaves out.
 
@@ -631,7 +605,7 @@ class _Robot:
         data = mujoco.MjData(model)
         handle.reset(model, data)
         body = model.body(PPE_PREFIX + self.part).id
-        T_world_part = _pose(data.xpos[body], data.xmat[body])
+        T_world_part = geometry.from_pos_mat(data.xpos[body], data.xmat[body])
         item_points = _part_points(model, data, body)
         hold_error, q_hold = 0.0, {}
         for arm in arms:
@@ -669,7 +643,7 @@ class _Robot:
         T_off = T_hold[lead].copy()
         T_off[:3, 3] += RETREAT * stance_to_world(stance)[:3, 0]
         off = geodesic_leg(T_hold[lead], T_off, dt, minimum=0.0)
-        leg = np.concatenate([off, geodesic_leg(T_off, _drop_pose(T_off), dt)])
+        leg = np.concatenate([off, geodesic_leg(T_off, drop_pose(T_off), dt)])
         placement = np.repeat(q_robot_hold[None], leg.shape[0], axis=0)
         error = 0.0
         for arm in arms:
@@ -735,7 +709,7 @@ def build_support(
     handle0.reset(model0, data0)
     part_id = model0.body(PPE_PREFIX + part).id
     T_world_stance_demo = stance_to_world(demo.stance)
-    T_stance_part0 = geometry.inverse(T_world_stance_demo) @ _pose(
+    T_stance_part0 = geometry.inverse(T_world_stance_demo) @ geometry.from_pos_mat(
         data0.xpos[part_id], data0.xmat[part_id])
     gap = np.eye(4)
     gap[2, 3] = -GRASP_GAP
@@ -809,13 +783,13 @@ def build_support(
                                     q_human0, moving="human")
     return SupportSetup(
         task=task, demo=demo, stance=stance, arms=arms, sites=MappingProxyType(sites),
-        part=part, body=processed.body, times=_frozen(times), changepoint=cp_slow,
-        fixed=tuple(fixed), q_human0=_frozen(q_human0), q_nominal=_frozen(q_nominal),
-        q_robot_hold=_frozen(robot.q_robot_hold), q_approach=_frozen(robot.approach),
-        q_placement=_frozen(robot.placement), T_world_part=_frozen(robot.T_world_part),
-        T_world_body_target=_frozen(T_world_stance @ T_stance_body),
-        offset_map=_frozen(offset_map),
-        item_points=(_frozen(robot.item_points[0]), _frozen(robot.item_points[1])),
+        part=part, body=processed.body, times=frozen64(times), changepoint=cp_slow,
+        fixed=tuple(fixed), q_human0=frozen64(q_human0), q_nominal=frozen64(q_nominal),
+        q_robot_hold=frozen64(robot.q_robot_hold), q_approach=frozen64(robot.approach),
+        q_placement=frozen64(robot.placement), T_world_part=frozen64(robot.T_world_part),
+        T_world_body_target=frozen64(T_world_stance @ T_stance_body),
+        offset_map=frozen64(offset_map),
+        item_points=(frozen64(robot.item_points[0]), frozen64(robot.item_points[1])),
         planning=planning,
         feasible=robot.hold_error < IK_TOLERANCE and robot.carry_error < CARRY_TOLERANCE
         and robot.intrusion == 0.0
@@ -1038,7 +1012,7 @@ def solve_support(setup: SupportSetup, seed: int = 0, population: int = 48,
     costs = dict(result.terms)
     costs["total"] = result.cost
     costs["nominal_total"] = float(nominal)
-    return SupportSolution(setup, _frozen(q_human), MappingProxyType(costs), result)
+    return SupportSolution(setup, frozen64(q_human), MappingProxyType(costs), result)
 
 
 def support_plan(solution: SupportSolution, segment: int = 0) -> Plan:

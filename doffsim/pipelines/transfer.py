@@ -205,13 +205,6 @@ def _site_in_body(model: mujoco.MjModel, site: int) -> np.ndarray:
     return geometry.from_pos_quat(model.site_pos[site], model.site_quat[site])
 
 
-def _pose(xpos: np.ndarray, xmat: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = np.asarray(xmat).reshape(3, 3)
-    T[:3, 3] = xpos
-    return T
-
-
 def _ik_path(ik: ArmIK, arm: str, targets: np.ndarray, q0: np.ndarray | None) -> tuple[
         np.ndarray, float]:
     """IK along targets (n, 4, 4), warm-started; returns (q (n, 7), worst position error)."""
@@ -341,7 +334,7 @@ def build_transfer(
     data0.qpos[handle0.human.qpos] = q_human
     mujoco.mj_kinematics(model0, data0)
     body_id = model0.body(HUMAN_PREFIX + processed.body).id
-    T_stance_body = geometry.inverse(stance_to_world(demo.stance)) @ _pose(
+    T_stance_body = geometry.inverse(stance_to_world(demo.stance)) @ geometry.from_pos_mat(
         data0.xpos[body_id], data0.xmat[body_id])
     targets_stance = {arm: T_stance_body @ T_body_part_removal @ T_part_site[arm] for arm in arms}
 
@@ -447,11 +440,11 @@ def _placement(ik: ArmIK, arms: tuple[str, ...], q_end: dict[str, np.ndarray],
         # One arm ends its removal clear of the person (over the head): the
         # SE(3) geodesic to the drop; where IK cannot follow it, a joint-space
         # move to the IK at the drop instead.
-        leg = geodesic_leg(T_end[lead], _drop_pose(T_end[lead]), dt)
+        leg = geodesic_leg(T_end[lead], drop_pose(T_end[lead]), dt)
         q, err = _ik_path(ik, lead, leg, q_end[lead])
         if err < IK_TOLERANCE:
             return {lead: q}, err
-        drop = ik.solve(lead, _drop_pose(T_end[lead]), q_init=q_end[lead], max_iterations=600)
+        drop = ik.solve(lead, drop_pose(T_end[lead]), q_init=q_end[lead], max_iterations=600)
         move = joint_move(ik, {lead: q_end[lead]}, {lead: drop.q}, dt)[lead]
         return {lead: move}, drop.position_error
     # Back away as far as the lead arm reaches, up to RETREAT.
@@ -482,7 +475,7 @@ def _placement(ik: ArmIK, arms: tuple[str, ...], q_end: dict[str, np.ndarray],
     return _pair_path(ik, arms, leg, T_lead_other, q_end)
 
 
-def _drop_pose(T_world_tool: np.ndarray) -> np.ndarray:
+def drop_pose(T_world_tool: np.ndarray) -> np.ndarray:
     """Above the robot's bin, tool z down, keeping the tool's heading about z."""
     x = T_world_tool[:3, 0].copy()
     x[2] = 0.0

@@ -54,8 +54,9 @@ class TieMonitor:
                                     minlength=model.neq)[self.eqs])
         self.load[active] += self.alpha * (norms[active] - self.load[active])
         np.maximum(self.peak, self.load, out=self.peak)
-        above = active & (self.load > self.thresholds)
-        self._above = np.where(above, self._above + 1, np.where(active, 0, self._above))
+        # Consecutive steps above the threshold, counted while a tie holds.
+        self._above[active] = np.where(self.load[active] > self.thresholds[active],
+                                       self._above[active] + 1, 0)
         released = []
         for k in np.flatnonzero(active & (self._above >= self.hold_steps)):
             data.eq_active[self.eqs[k]] = 0
