@@ -45,7 +45,7 @@ is the segment's ``start_index`` frame of the demonstration. Transforms are
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import NamedTuple
@@ -58,6 +58,7 @@ from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.handle import SceneHandle
 from doffsim.human.names import BODIES
 from doffsim.metrics.deviation import turning_angles
+from doffsim.ppe import available_items, person_ties
 from doffsim.ppe.state import COLLAPSED_WITHIN
 from doffsim.segment import MIN_DURATION, Segment, segment_demonstration
 from doffsim.validation import frozen, real_array, real_scalar
@@ -426,6 +427,7 @@ def find_state_changepoint(
     times: object,
     frames: slice,
     min_off_duration: float = OFF_BODY_MIN_DURATION,
+    person_ties: Collection[str] | None = None,
 ) -> int | None:
     """Finds the first frame of a segment at which the simulated PPE is no longer worn (eq. 6.1).
 
@@ -447,7 +449,10 @@ def find_state_changepoint(
       demonstration that ends before the strap snaps back);
     * ``"tie_released:<name>"``: the first frame where a tie that was still
       holding at the segment's start is released (a tie released in an
-      earlier segment is not a change of this one).
+      earlier segment is not a change of this one). Only the ties that
+      fasten the item to the person count when ``person_ties`` names them:
+      a coverall's sleeve seams tearing as the shell is lifted over the
+      head do not take it off.
 
     Args:
         ppe_state: The demonstration's channels, each (n,) over the whole
@@ -455,6 +460,8 @@ def find_state_changepoint(
         times: The demonstration's frame times, (n,) [s].
         frames: The segment's frames (``segment.frames``).
         min_off_duration: Shortest loss of contact that counts [s], >= 0.
+        person_ties: Names of the ties that fasten the item to the person
+            (:func:`doffsim.ppe.person_ties`); None: every tie channel counts.
 
     Returns:
         The changepoint index within the segment, or None if no channel
@@ -475,6 +482,9 @@ def find_state_changepoint(
     candidates: list[int] = []
     for name in ppe_state:
         if not (name in (ON_BODY, STRAP_EXTENSION) or name.startswith(TIE_RELEASED_PREFIX)):
+            continue
+        if (name.startswith(TIE_RELEASED_PREFIX) and person_ties is not None
+                and name[len(TIE_RELEASED_PREFIX):] not in person_ties):
             continue
         values = _channel(ppe_state, name, n)
         seg = values[frames]
@@ -638,6 +648,13 @@ def _build_scene(demo: Demonstration) -> tuple[mujoco.MjModel, SceneHandle]:
     return build_scene(demo.subject.anthropometry, demo.stance)
 
 
+def _person_ties(demo: Demonstration) -> frozenset[str] | None:
+    """The ties of the demonstrated item that fasten it to the person; None if not a built item."""
+    if demo.task not in available_items():
+        return None
+    return person_ties(demo.task, demo.subject.anthropometry)
+
+
 def _part_index(demo: Demonstration, part: str) -> int:
     try:
         return tuple(demo.part_names).index(part)
@@ -683,7 +700,9 @@ def _process(
     ppe_state = dict(demo.ppe_state)
     source = "none"
     if has_state_channels(ppe_state):
-        changepoint = find_state_changepoint(ppe_state, demo.times, frames)
+        changepoint = find_state_changepoint(
+            ppe_state, demo.times, frames, person_ties=_person_ties(demo)
+        )
         if changepoint is not None:
             source = "state"
         attached = n_seg if changepoint is None else changepoint + 1

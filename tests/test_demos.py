@@ -9,6 +9,7 @@ from doffsim.demo.scripts import SCRIPTS
 from doffsim.demo.types import MotionStyle, Subject
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.names import JOINTS
+from doffsim.process import process_demonstration
 from doffsim.segment import segment_demonstration
 
 SUBJECTS = [(5, "female"), (50, "male"), (95, "male")]
@@ -92,6 +93,23 @@ def test_coverall_is_unzipped_then_lifted_off_by_both_lapels(demo):
     start = max(times[0] for times in holds.values())
     end = min(times[-1] for times in holds.values())
     assert zipper < start < min(seams) and max(seams) < end  # the seams give while both hold it
+
+
+def test_items_off_over_the_head_change_once_lifted_over_it(demo):
+    """The hood's and coverall's removal ends when they have cleared the head, not before.
+
+    Their contacts flicker and the coverall's sleeve seams give while they
+    are still around the person (``PpeState.surrounds``): the changepoint
+    comes when the lifted part has risen most of its way (>= 80 %).
+    """
+    if demo.task not in ("hood", "coverall"):
+        pytest.skip("the items that come off over the head")
+    processed = process_demonstration(demo)[0]
+    assert processed.changepoint_source == "state"
+    z = demo.part_poses[processed.segment.frames, demo.part_names.index(processed.segment.part)]
+    rise = z[:, 2, 3] - z[0, 2, 3]
+    assert rise.max() > 0.25  # [m]: lifted over the head
+    assert rise[processed.changepoint] >= 0.8 * rise.max()
 
 
 def test_an_event_outside_the_item_modules_is_refused():

@@ -1,5 +1,6 @@
 """PPE infrastructure on a synthetic item: wearing, mounts, ties, grasp refusal."""
 
+import dataclasses
 import math
 from types import MappingProxyType
 
@@ -8,9 +9,10 @@ import numpy as np
 import pytest
 
 import doffsim.scene
-from doffsim.errors import UnknownNameError
+from doffsim.errors import InvalidValueError, UnknownNameError
 from doffsim.grasp import GraspError, grasp, held_by, release
-from doffsim.human.anthropometry import Anthropometry
+from doffsim.human.anthropometry import Anthropometry, parse_subject
+from doffsim.ppe import person_ties
 from doffsim.ppe.fitting import HumanSurface
 from doffsim.ppe.item import Mount, PpeDesign, Tie, box_inertia, new_item_spec, pose
 from doffsim.ppe.state import PpeStateReader
@@ -105,6 +107,37 @@ def test_tie_holds_below_and_releases_above_threshold(scene):
     assert released == ["badge_pin"]
     state = PpeStateReader(model, handle).read(model, data)
     assert state.released_ties == {"badge_pin"}
+
+
+def test_a_tie_to_a_part_the_person_carries_ties_the_item_to_them(monkeypatch):
+    # The badge tied to the cuff on the forearm (like a coverall's shell to
+    # the sleeve on the arm) is tied to the forearm; once released, to nothing.
+    def design(anthropometry):
+        seam = Tie("cuff_seam", "apron", "ppe/cuff", (0.0, 0.0, 0.0), THRESHOLD)
+        return dataclasses.replace(_badge(anthropometry), ties=(seam,))
+
+    monkeypatch.setattr(doffsim.scene, "build_ppe", lambda name, a: design(a))
+    model, handle = doffsim.scene.build_scene("p50-male", (0.8, 0.0, math.pi), ppe="apron")
+    data = mujoco.MjData(model)
+    handle.reset(model, data)
+    mujoco.mj_forward(model, data)
+    reader = PpeStateReader(model, handle)
+    assert reader.read(model, data).tied_to == {"left_forearm"}
+    data.eq_active[handle.ppe_item.ties["cuff_seam"]] = 0
+    mujoco.mj_forward(model, data)
+    state = reader.read(model, data)
+    assert state.tied_to == frozenset() and state.released_ties == {"cuff_seam"}
+
+
+def test_person_ties_are_those_to_human_bodies():
+    subject = parse_subject("p50-male")
+    assert person_ties("apron", subject) == {"neck_loop", "waist_tie"}
+    # The coverall's zipper joins its front halves, its sleeve seams the
+    # sleeves to the shell: none fastens it to the person directly.
+    assert person_ties("coverall", subject) == frozenset()
+    assert person_ties("goggles", subject) == frozenset()
+    with pytest.raises(InvalidValueError, match="Valid: apron"):
+        person_ties("gown", subject)
 
 
 def test_mounted_part_rides_on_the_forearm(scene):

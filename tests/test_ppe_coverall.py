@@ -306,3 +306,27 @@ def test_robot_grippers_open_the_unzipped_front_by_the_lapels(worn):
     assert state.held_by == {"robot/left", "robot/right"}
     assert state.touching == {"torso"}  # still on the shoulders
     assert np.linalg.norm(_in_frame(data, torso, root) - on_shoulders) < 0.002  # [m]
+
+
+def test_worn_while_tied_by_the_sleeves_or_around_the_head_until_clear_of_it(worn):
+    # The shell is tied to the person through the sleeves on the arms, and it
+    # surrounds the trunk; lifted over the head (seams parted), it still
+    # surrounds the head, touching nothing; lifted clear of the crown, it is off.
+    model, handle, data = _fresh(worn)
+    mujoco.mj_forward(model, data)
+    reader = PpeStateReader(model, handle)
+    state = reader.read(model, data)
+    assert state.tied_to == {"left_upper_arm", "right_upper_arm"}
+    assert state.surrounds == {"torso"}
+    for eq in handle.ppe_item.ties.values():
+        data.eq_active[eq] = 0
+    free = handle.ppe_item.free_qpos
+    crown = data.site("human/vertex").xpos[2]
+    shell_z = data.qpos[free + 2]
+    for lift, expected in ((crown - shell_z, {"head"}), (crown - shell_z + 1.0, frozenset())):
+        data.qpos[free + 2] = shell_z + lift
+        mujoco.mj_forward(model, data)
+        state = reader.read(model, data)
+        assert not state.touching and not state.tied_to
+        assert expected <= state.surrounds if expected else not state.surrounds, lift
+        assert state.on_body == bool(expected)

@@ -273,3 +273,23 @@ def test_refuses_shoulders_too_narrow_for_the_cape():
     narrow = dataclasses.replace(subject, shoulder_breadth=0.26)
     with pytest.raises(ModelError, match="shoulders"):
         build_hood(narrow)
+
+
+def test_worn_until_lifted_clear_of_the_crown(worn):
+    # Raised off the skin, the hood still surrounds the head (touching
+    # nothing); once its lowest point is above the crown it is off.
+    model, handle, data = _fresh(worn)
+    mujoco.mj_forward(model, data)
+    reader = PpeStateReader(model, handle)
+    assert reader.read(model, data).surrounds == {"head", "torso"}
+    item = handle.ppe_item
+    free, z0 = item.free_qpos, data.qpos[item.free_qpos + 2]
+    vertex = data.site("human/vertex").xpos[2]
+    clear = vertex - _lowest_point(model, data, item.geoms)
+    for lift, around in ((0.03, True), (0.5 * clear, True), (clear + 0.01, False)):
+        data.qpos[free + 2] = z0 + lift
+        mujoco.mj_forward(model, data)
+        state = reader.read(model, data)
+        assert ("head" in state.surrounds) == around, lift
+        assert state.on_body == bool(state.touching or around), lift
+    assert not state.on_body

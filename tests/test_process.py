@@ -329,6 +329,17 @@ def test_changepoint_is_the_earliest_change():
     assert find_state_changepoint(state, t, slice(0, n)) == 15
 
 
+def test_only_ties_to_the_person_are_changepoints():
+    # A coverall's sleeve seam giving (frame 30) while it is still worn
+    # (until 70) is not its removal when the person's ties are named.
+    n = 100
+    t = _times(n)
+    state = {"on_body": np.arange(n) < 70, "tie_released:sleeve_left": np.arange(n) >= 30}
+    assert find_state_changepoint(state, t, slice(0, n)) == 30
+    assert find_state_changepoint(state, t, slice(0, n), person_ties=()) == 70
+    assert find_state_changepoint(state, t, slice(0, n), person_ties={"sleeve_left"}) == 30
+
+
 def test_strap_collapse_criteria():
     n = 60
     i = np.arange(n)

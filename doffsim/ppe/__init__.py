@@ -30,6 +30,14 @@ def build_ppe(name: str, anthropometry: Anthropometry) -> PpeDesign:
     Raises:
         InvalidValueError: If ``name`` is not an item, or not built by this version.
     """
+    _check_item(name)
+    design = _fitted(name, anthropometry)
+    # Attaching an item to a scene moves the bodies out of its spec: every
+    # caller gets its own copy of the cached one.
+    return dataclasses.replace(design, spec=design.spec.copy())
+
+
+def _check_item(name: str) -> None:
     if name not in PPE_ITEMS:
         raise InvalidValueError(f"PPE item {name!r} does not exist. Valid: {', '.join(PPE_ITEMS)}")
     if name not in available_items():
@@ -37,10 +45,6 @@ def build_ppe(name: str, anthropometry: Anthropometry) -> PpeDesign:
             f"PPE item {name!r} is not built by this version of doffsim. "
             f"Available: {', '.join(available_items())}"
         )
-    design = _fitted(name, anthropometry)
-    # Attaching an item to a scene moves the bodies out of its spec: every
-    # caller gets its own copy of the cached one.
-    return dataclasses.replace(design, spec=design.spec.copy())
 
 
 @functools.lru_cache(maxsize=32)
@@ -49,4 +53,22 @@ def _fitted(name: str, anthropometry: Anthropometry) -> PpeDesign:
     return getattr(importlib.import_module(_module(name)), f"build_{name}")(anthropometry)
 
 
-__all__ = ["PPE_ITEMS", "Mount", "PpeDesign", "Tie", "available_items", "build_ppe"]
+def person_ties(name: str, anthropometry: Anthropometry) -> frozenset[str]:
+    """The item's ties that fasten it to the person (not those joining its own parts).
+
+    An apron's neck loop and waist tie hold it on the body; a coverall's
+    zipper and sleeve seams join its parts to each other, and releasing them
+    does not take it off.
+
+    Raises:
+        InvalidValueError: As :func:`build_ppe`.
+    """
+    _check_item(name)
+    return frozenset(
+        t.name for t in _fitted(name, anthropometry).ties if t.other_body.startswith("human/")
+    )
+
+
+__all__ = [
+    "PPE_ITEMS", "Mount", "PpeDesign", "Tie", "available_items", "build_ppe", "person_ties",
+]

@@ -2,8 +2,9 @@
 
 What the item touches comes from MuJoCo's contacts, the strap from its
 joint, the ties from their equalities, the graspers from the grasp welds.
-The thesis' removal/placement changepoint (eq. 6.1) is the first frame where
-this state changes from worn.
+Whether the item still surrounds the head comes from its collision geometry
+and the crown. The thesis' removal/placement changepoint (eq. 6.1) is the
+first frame where this state changes from worn.
 """
 
 from __future__ import annotations
@@ -15,9 +16,11 @@ import numpy as np
 
 from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX, SceneHandle
+from doffsim.ppe.enclosure import BodyEnclosure
 
 #: A strap within this of its lower limit has collapsed [m].
 COLLAPSED_WITHIN = 0.005
+
 
 
 @dataclass(frozen=True)
@@ -34,7 +37,13 @@ class PpeState:
         held_by: Graspers holding it (``"human/left"``, ``"robot/right"``...).
         penetration: Deepest interpenetration with the person [m], >= 0.
         tied_to: Human body parts the item is still tied to (an apron hanging
-            away from the chest on its neck loop is still worn).
+            away from the chest on its neck loop is still worn), directly or
+            through a part they carry (a coverall's shell, by the sleeve
+            seam, to the upper arm in the sleeve).
+        surrounds: Body parts (``"head"``, ``"torso"``) the item still
+            surrounds (see :class:`~doffsim.ppe.enclosure.BodyEnclosure`): a
+            hood or coverall lifted over the head, touching nothing, is not
+            off until it has cleared the crown.
     """
 
     item: str
@@ -45,15 +54,16 @@ class PpeState:
     held_by: frozenset[str]
     penetration: float
     tied_to: frozenset[str] = frozenset()
+    surrounds: frozenset[str] = frozenset()
 
     @property
     def on_body(self) -> bool:
-        """The item still touches the person, or is still tied to them."""
-        return bool(self.touching or self.tied_to)
+        """The item still touches the person, is tied to them, or surrounds their head or trunk."""
+        return bool(self.touching or self.tied_to or self.surrounds)
 
     @property
     def off_body(self) -> bool:
-        """The item neither touches the person nor is tied to them."""
+        """The item neither touches the person, nor is tied to them, nor surrounds them."""
         return not self.on_body
 
 
@@ -77,8 +87,10 @@ class PpeStateReader:
             ids = item.ppe_item
             self.name, bodies, self._ties = ids.name, list(ids.bodies), dict(ids.ties)
             self._strap, self._strap_low = ids.strap_qpos, ids.strap_range[0]
+            root = int(ids.bodies[0])
         else:
             self.name, bodies, self._ties = _resolve_by_name(model, item)
+            root = model.body(PPE_PREFIX + self.name).id
             strap = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, PPE_PREFIX + "strap_length")
             self._strap = int(model.jnt_qposadr[strap]) if strap >= 0 else -1
             self._strap_low = float(model.jnt_range[strap][0]) if strap >= 0 else 0.0
@@ -89,17 +101,20 @@ class PpeStateReader:
             for b in range(model.nbody)
             if model.body(b).name.startswith(HUMAN_PREFIX)
         }
-        # Ties to the person (not those between the item's own parts), by eq id.
+        # Ties to the person, by eq id: to a human body, or to an item body
+        # carried by one (a coverall's shell tied to the sleeve on the arm).
         self._body_ties = {}
         for eq in self._ties.values():
-            for obj in (model.eq_obj1id[eq], model.eq_obj2id[eq]):
-                if int(obj) in self._human_part:
-                    self._body_ties[eq] = self._human_part[int(obj)]
+            for obj in (int(model.eq_obj1id[eq]), int(model.eq_obj2id[eq])):
+                carrier = _carrier(model, obj, root)
+                if carrier in self._human_part:
+                    self._body_ties[eq] = self._human_part[carrier]
         self._welds: dict[str, list[int]] = {}
         for e in range(model.neq):
             name = model.equality(e).name
             if name.startswith("grasp:"):
                 self._welds.setdefault(name.split(":")[1], []).append(e)
+        self._enclosure = BodyEnclosure(model, root)
 
     def read(self, model: mujoco.MjModel, data: mujoco.MjData) -> PpeState:
         """The item's state now (contacts must be current, e.g. after mj_step or mj_forward)."""
@@ -127,8 +142,18 @@ class PpeStateReader:
         released = frozenset(name for name, eq in self._ties.items() if not data.eq_active[eq])
         tied = frozenset(part for eq, part in self._body_ties.items() if data.eq_active[eq])
         return PpeState(
-            self.name, frozenset(touching), strap, collapsed, released, held, penetration, tied
+            self.name, frozenset(touching), strap, collapsed, released, held, penetration, tied,
+            self._enclosure.surrounded(data),
         )
+
+
+def _carrier(model: mujoco.MjModel, body: int, root: int) -> int:
+    """The body itself, or for an item body carried by the person the human body carrying it."""
+    if not model.body(body).name.startswith(PPE_PREFIX) or model.body_rootid[body] == root:
+        return body
+    while body > 0 and model.body(body).name.startswith(PPE_PREFIX):
+        body = int(model.body_parentid[body])
+    return body
 
 
 def _resolve_by_name(model: mujoco.MjModel, item: str) -> tuple[str, list[int], dict[str, int]]:
