@@ -27,6 +27,8 @@ Build (:func:`build_transfer`) then solve (:func:`solve_transfer`):
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -87,6 +89,11 @@ RETREAT = 0.2
 CENTRE_DROP = (0.65, 0.0, 0.95)
 #: ... at these fractions of the way from the bin (0: over the bin).
 DROP_FALLBACKS = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: Where the pair reaches none of them holding the tools as at the end of
+#: the removal (a coverall lifted over the head), it tilts them down by these
+#: angles about the horizontal across its approach [rad]: a garment let go
+#: from above the head falls onto the person's feet.
+DROP_TILTS = (math.pi / 4, math.pi / 2)
 #: Tool speed toward the bin in the placement phase [m/s] (a doffsim choice).
 PLACEMENT_SPEED = 0.25
 #: Offsets searched: part position [m] and rotation vector [rad] bounds.
@@ -432,7 +439,8 @@ def _placement(ik: ArmIK, arms: tuple[str, ...], q_end: dict[str, np.ndarray],
     to :data:`RETREAT`), then the pair translates rigidly (closure) until the
     midpoint of the tools is above the bin, or, where one arm cannot reach
     that far across, at the first point both reach on the line from the bin
-    toward the robot's centre (:data:`DROP_FALLBACKS`).
+    toward the robot's centre (:data:`DROP_FALLBACKS`); where none is
+    reachable so, with the tools tilted down (:data:`DROP_TILTS`).
     """
     T_end = {arm: ik.tool_pose(arm, q_end[arm]) for arm in arms}
     lead = arms[-1]
@@ -458,11 +466,16 @@ def _placement(ik: ArmIK, arms: tuple[str, ...], q_end: dict[str, np.ndarray],
     T_lead_other = geometry.inverse(T_end[lead]) @ T_end[other]
     middle = np.mean([T_end[a][:3, 3] for a in arms], axis=0)
     shift = middle - T_end[lead][:3, 3]  # the lead tool relative to the midpoint
+    approach = T_back[:3, 2] * [1.0, 1.0, 0.0]
+    across = np.cross(approach, [0.0, 0.0, -1.0])  # tilting about it turns the tools down
+    across /= max(float(np.linalg.norm(across)), 1e-9)
     goals = []
-    for s in DROP_FALLBACKS:
+    for tilt, s in itertools.product((0.0, *DROP_TILTS), DROP_FALLBACKS):
         goal = (1.0 - s) * np.asarray(BIN_DROP) + s * np.asarray(CENTRE_DROP)
+        R = geometry.rotation_exp(tilt * across)
         T_goal = T_back.copy()
-        T_goal[:3, 3] = goal - shift
+        T_goal[:3, :3] = R @ T_back[:3, :3]
+        T_goal[:3, 3] = goal - R @ shift
         # Reachable at all? One two-arm IK at the drop before the whole path.
         _, err, _ = ik.solve_pair(lead, T_goal, T_lead_other, q_end, max_iterations=400)
         goals.append((err, T_goal))
