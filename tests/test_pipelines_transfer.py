@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from doffsim import geometry
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
 from doffsim.pipelines.evaluate import evaluated
@@ -15,6 +16,7 @@ from doffsim.pipelines.transfer import (
     JOINT_SPEED_LIMITS,
     build_transfer,
     solve_transfer,
+    start_from,
     transfer_plan,
 )
 from doffsim.process import process_demonstration
@@ -96,3 +98,22 @@ def test_same_seed_same_plan(goggles):
     np.testing.assert_array_equal(again.q_robot, solution.q_robot)
     other = solve_transfer(setup, seed=1, **SOLVE)
     assert not np.array_equal(other.q_robot, solution.q_robot)
+
+
+def test_start_from_moves_the_start_and_fades_out_to_the_end():
+    n = 11
+    path = np.tile(np.eye(4), (n, 1, 1))
+    path[:, 2, 3] = np.linspace(0.0, 0.5, n)  # lifted 0.5 m
+    start = np.eye(4)
+    start[:3, :3] = geometry.rotation_exp(np.array([0.0, 0.2, 0.0]))
+    start[:3, 3] = [0.01, 0.0, 0.0]
+    moved = start_from(path, start)
+    np.testing.assert_allclose(moved[0], start, atol=1e-12)
+    np.testing.assert_allclose(moved[-1], path[-1], atol=1e-12)
+    # Half-way: half the correction (0.1 rad about y, 5 mm along x) applied to the path's pose.
+    half = np.eye(4)
+    half[:3, :3] = geometry.rotation_exp(np.array([0.0, 0.1, 0.0]))
+    half[:3, 3] = [0.005, 0.0, 0.0]
+    np.testing.assert_allclose(moved[5], half @ path[5], atol=1e-12)
+    # A path that already starts there is unchanged.
+    np.testing.assert_allclose(start_from(moved, moved[0]), moved, atol=1e-12)

@@ -149,7 +149,8 @@ class TransferSetup:
         fixed: Frames whose pose is a constraint (critical points, ends).
         q_nominal: Nominal joint trajectory (n, 7·len(arms)) [rad].
         q_human: The person's posture held during the plan (28,).
-        T_body_part_demo: Demonstrated part pose relative to the body (n_removal, 4, 4).
+        T_body_part_demo: Demonstrated part pose relative to the body (n_removal, 4, 4),
+            started from the pose the item is worn in (:func:`start_from`).
         T_world_body: The body's pose in the planned scene (4, 4).
         part_map: Part pose offset -> joint offset per frame (n, 7·len(arms), 6).
         goals: Placement goals (k, 3) [m]: the robot's bin first, then the
@@ -256,6 +257,29 @@ def _clear_stance(search, ik: ArmIK, q_human: np.ndarray, subject, task: str, to
     return best
 
 
+def start_from(T_body_part: np.ndarray, T_body_part_start: np.ndarray) -> np.ndarray:
+    """A part path (n, 4, 4) moved to begin at another pose, the move fading out along it.
+
+    Frame k is premultiplied (in the body frame) by the correction that takes
+    the path's first pose to ``T_body_part_start``, scaled by 1 - k/(n-1)
+    along its SE(3) log (rotation and translation separately): the path
+    starts exactly there and ends where it ended.
+
+    A hood's cape hangs from the head joint and rests on the shoulders: when
+    the person has bent the neck before taking it, it sits 0.18 rad further
+    round the head than on the still person the robot works on, 4 cm at the
+    fringe the grippers take.
+    """
+    n = T_body_part.shape[0]
+    C = T_body_part_start @ geometry.inverse(T_body_part[0])
+    omega = geometry.rotation_log(C[:3, :3])
+    w = 1.0 - np.arange(n) / max(n - 1, 1)
+    fade = np.tile(np.eye(4), (n, 1, 1))
+    fade[:, :3, :3] = geometry.rotation_exp(w[:, None] * omega)
+    fade[:, :3, 3] = w[:, None] * C[:3, 3]
+    return fade @ T_body_part
+
+
 def _pair_path(ik: ArmIK, arms: tuple[str, ...], lead_targets: np.ndarray,
                T_lead_other: np.ndarray, q0: dict[str, np.ndarray]) -> tuple[
                    dict[str, np.ndarray], float]:
@@ -328,7 +352,6 @@ def build_transfer(
         raise DoffsimError(
             f"{task}: the removal phase has {cp + 1} frame(s) (the item is off the body at once); "
             "a transfer motion needs three")
-    T_body_part_removal = T_body_part[: cp + 1]
     # The tool holds the part GRASP_GAP short of its grasp site (along the
     # approach axis, site z), so the grasp does not press the item into the person.
     gap = np.eye(4)
@@ -343,6 +366,12 @@ def build_transfer(
     body_id = model0.body(HUMAN_PREFIX + processed.body).id
     T_stance_body = geometry.inverse(stance_to_world(demo.stance)) @ geometry.from_pos_mat(
         data0.xpos[body_id], data0.xmat[body_id])
+    # The person holds that posture with the item worn as it was then; the
+    # removal starts from there, not from where the part was relative to the
+    # body when the demonstrated removal began.
+    T_body_part_worn = geometry.inverse(stance_to_world(demo.stance) @ T_stance_body) @ (
+        demo.part_trajectory(part)[0])
+    T_body_part_removal = start_from(T_body_part[: cp + 1], T_body_part_worn)
     targets_stance = {arm: T_stance_body @ T_body_part_removal @ T_part_site[arm] for arm in arms}
 
     ik = ArmIK(tools)
