@@ -364,13 +364,12 @@ def build_transfer(
     data0.qpos[handle0.human.qpos] = q_human
     mujoco.mj_kinematics(model0, data0)
     body_id = model0.body(HUMAN_PREFIX + processed.body).id
-    T_stance_body = geometry.inverse(stance_to_world(demo.stance)) @ geometry.from_pos_mat(
-        data0.xpos[body_id], data0.xmat[body_id])
+    T_world_body0 = geometry.from_pos_mat(data0.xpos[body_id], data0.xmat[body_id])
+    T_stance_body = geometry.inverse(stance_to_world(demo.stance)) @ T_world_body0
     # The person holds that posture with the item worn as it was then; the
     # removal starts from there, not from where the part was relative to the
     # body when the demonstrated removal began.
-    T_body_part_worn = geometry.inverse(stance_to_world(demo.stance) @ T_stance_body) @ (
-        demo.part_trajectory(part)[0])
+    T_body_part_worn = geometry.inverse(T_world_body0) @ demo.part_trajectory(part)[0]
     T_body_part_removal = start_from(T_body_part[: cp + 1], T_body_part_worn)
     targets_stance = {arm: T_stance_body @ T_body_part_removal @ T_part_site[arm] for arm in arms}
 

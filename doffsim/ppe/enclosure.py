@@ -99,30 +99,26 @@ class BodyEnclosure:
         body, site = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_SITE
         head, trunk = find(body, HEAD_BODY), find(body, TRUNK_BODY)
         crown, mouth = find(site, CROWN_SITE), find(site, MOUTH_SITE)
-        self._bands: dict[str, _Band] = {}
-        if min(head, crown, mouth) >= 0:
-            top = model.site_pos[crown].copy()
-            self._bands[HEAD_BODY] = _Band(head, top, float(top[2] - model.site_pos[mouth][2]))
-        if min(head, trunk) >= 0 and model.body_parentid[head] == trunk:
-            neck = model.body_pos[head].copy()
-            self._bands[TRUNK_BODY] = _Band(trunk, neck, float(neck[2]))
         geoms = [
             g for g in range(model.ngeom)
             if model.geom_group[g] == 3 and model.body_rootid[model.geom_bodyid[g]] == root
         ]
-        points, edges, owner = [], [], []
-        offset = 0
+        self._bands: dict[str, _Band] = {}
+        if geoms and min(head, crown, mouth) >= 0:
+            top = model.site_pos[crown].copy()
+            self._bands[HEAD_BODY] = _Band(head, top, float(top[2] - model.site_pos[mouth][2]))
+        if geoms and min(head, trunk) >= 0 and model.body_parentid[head] == trunk:
+            neck = model.body_pos[head].copy()
+            self._bands[TRUNK_BODY] = _Band(trunk, neck, float(neck[2]))
+        # All geoms' vertices in one array (edges index into it), each row
+        # tagged with its geom: one batched transform per read.
+        points, edges, owner = [np.zeros((0, 3))], [np.zeros((0, 2), int)], [np.zeros(0, int)]
         for g in geoms:
             p, e = _geom_polyhedron(model, g)
+            edges.append(e + sum(len(q) for q in points))
             points.append(p)
-            edges.append(e + offset)
             owner.append(np.full(len(p), g))
-            offset += len(p)
-        if not geoms:
-            self._bands = {}
-        self._points = np.concatenate(points) if points else np.zeros((0, 3))
-        self._edges = np.concatenate(edges) if edges else np.zeros((0, 2), int)
-        self._owner = np.concatenate(owner) if owner else np.zeros(0, int)
+        self._points, self._edges, self._owner = (np.concatenate(a) for a in (points, edges, owner))
 
     @property
     def parts(self) -> tuple[str, ...]:

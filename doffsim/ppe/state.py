@@ -2,8 +2,8 @@
 
 What the item touches comes from MuJoCo's contacts, the strap from its
 joint, the ties from their equalities, the graspers from the grasp welds.
-Whether the item still surrounds the head comes from its collision geometry
-and the crown. The thesis' removal/placement changepoint (eq. 6.1) is the
+Whether the item still surrounds the head or trunk comes from its collision
+geometry (:mod:`doffsim.ppe.enclosure`). The thesis' removal/placement changepoint (eq. 6.1) is the
 first frame where this state changes from worn.
 """
 
@@ -20,7 +20,6 @@ from doffsim.ppe.enclosure import BodyEnclosure
 
 #: A strap within this of its lower limit has collapsed [m].
 COLLAPSED_WITHIN = 0.005
-
 
 
 @dataclass(frozen=True)
@@ -106,7 +105,7 @@ class PpeStateReader:
         self._body_ties = {}
         for eq in self._ties.values():
             for obj in (int(model.eq_obj1id[eq]), int(model.eq_obj2id[eq])):
-                carrier = _carrier(model, obj, root)
+                carrier = _carrier(model, obj, self._human_part)
                 if carrier in self._human_part:
                     self._body_ties[eq] = self._human_part[carrier]
         self._welds: dict[str, list[int]] = {}
@@ -147,11 +146,9 @@ class PpeStateReader:
         )
 
 
-def _carrier(model: mujoco.MjModel, body: int, root: int) -> int:
-    """The body itself, or for an item body carried by the person the human body carrying it."""
-    if not model.body(body).name.startswith(PPE_PREFIX) or model.body_rootid[body] == root:
-        return body
-    while body > 0 and model.body(body).name.startswith(PPE_PREFIX):
+def _carrier(model: mujoco.MjModel, body: int, human: dict[int, str]) -> int:
+    """The nearest human body at or above ``body``, or 0 (the world) for a free item body."""
+    while body > 0 and body not in human:
         body = int(model.body_parentid[body])
     return body
 
