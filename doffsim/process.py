@@ -477,6 +477,10 @@ def find_state_changepoint(
     shortest = real_scalar(
         "min_off_duration", min_off_duration, "a finite real number >= 0 [s]", minimum=0.0
     )
+    if isinstance(person_ties, str):
+        raise InvalidValueError(
+            f"person_ties must be a collection of tie names, not the string {person_ties!r}"
+        )
     n = t.shape[0]
     seg_times = t[frames]
     candidates: list[int] = []

@@ -338,6 +338,8 @@ def test_only_ties_to_the_person_are_changepoints():
     assert find_state_changepoint(state, t, slice(0, n)) == 30
     assert find_state_changepoint(state, t, slice(0, n), person_ties=()) == 70
     assert find_state_changepoint(state, t, slice(0, n), person_ties={"sleeve_left"}) == 30
+    with pytest.raises(InvalidValueError, match="collection of tie names"):
+        find_state_changepoint(state, t, slice(0, n), person_ties="sleeve_left")
 
 
 def test_strap_collapse_criteria():
