@@ -105,7 +105,7 @@ def scene_figures(put) -> None:
 
 def ik_figures(put) -> None:
     """mink + daqp iterations per second, one arm and the paired two-arm solve."""
-    from doffsim.ik import ArmIK
+    from doffsim.ik import ArmIK, clear_solve_cache
 
     ik = ArmIK({"left": "gripper", "right": "gripper"})
     far = np.eye(4)
@@ -113,6 +113,7 @@ def ik_figures(put) -> None:
     iterations = 200
 
     def one() -> None:
+        clear_solve_cache()  # time the iterations, not the memo
         result = ik.solve("right", far, max_iterations=iterations)
         assert result.iterations == iterations
 

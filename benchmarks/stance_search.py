@@ -30,7 +30,7 @@ import numpy as np
 from doffsim.demo.generate import DEMO_STANCE, generate_demonstration
 from doffsim.demo.types import Subject
 from doffsim.human.anthropometry import Anthropometry
-from doffsim.ik import ArmIK
+from doffsim.ik import ArmIK, clear_solve_cache
 from doffsim.process import process_demonstration
 from doffsim.reachability import DEFAULT_SETTINGS, build_reachability_map, robot_kinematics
 from doffsim.scene import TASK_TOOLS, build_scene
@@ -60,12 +60,15 @@ def compare(name: str, targets, grid, tools, reach_map, ik, plot_dir: Path | Non
     runs = []
     fast = None
     for _ in range(2):
+        clear_solve_cache()  # every run solves from cold
         start = time.perf_counter()
         fast = search_stances(targets, grid, tools, reach_map, ik=ik)
         runs.append(time.perf_counter() - start)
+    clear_solve_cache()
     start = time.perf_counter()
     slow = search_stances_brute_force(targets, grid, tools, ik=ik)
     brute = time.perf_counter() - start
+    clear_solve_cache()
     start = time.perf_counter()
     again = search_stances(targets, grid, tools, reach_map, ik=ik)
     runs.append(time.perf_counter() - start)

@@ -24,6 +24,7 @@ from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.human import names
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.model import build_human
+from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
 
 POSITION_TOLERANCE = 0.005  # [m]: a hand within 5 mm of its target has arrived
 IK_DT = 0.02  # [s] integration step (limits see it)
@@ -105,9 +106,8 @@ class HumanIK:
             for j in names.UPPER_BODY_JOINTS
         }
         self._limits = [
-            mink.ConfigurationLimit(self.model),
-            mink.VelocityLimit(self.model, joint_speed),
-            mink.CollisionAvoidanceLimit(
+            JointBoxLimit(self.model, joint_speed),  # joint ranges and speeds
+            NearCollisionLimit(
                 self.model,
                 self._self_collision_pairs(),
                 minimum_distance_from_collisions=SELF_CLEARANCE,

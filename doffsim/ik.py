@@ -3,15 +3,20 @@
 IK runs on a robot-only model with the scene's tools (the arm kinematics
 and the world frame are the scene's), so no human or PPE coordinate is an IK
 variable (STACK_NOTES.md: mink treats every DOF as one). A posture task
-keeps the other arm where it is; joint limits are hard (mink's
-``ConfigurationLimit``). Solving starts from the given configuration, by
+keeps the other arm where it is; joint ranges, joint speeds and
+self-collision are hard limits (mink's, with fewer QP rows:
+:mod:`doffsim.ik_limits`). Solving starts from the given configuration, by
 default Baxter's bent ``home`` pose (q = 0 is a straight, singular arm).
+
+A solve gives up early once it stalls (:data:`STALL_WINDOW`), and solves are
+remembered across instances (:func:`clear_solve_cache` forgets them).
 
 Build (``ArmIK``) and solve (``ArmIK.solve``) are separate.
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Mapping
 from typing import NamedTuple
 
@@ -21,6 +26,7 @@ import numpy as np
 
 from doffsim.errors import unknown_name
 from doffsim.handle import descends
+from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
 from doffsim.robot import names
 from doffsim.robot.baxter import check_tools, home_configuration, load_baxter_spec
 from doffsim.validation import real_array
@@ -32,6 +38,19 @@ IK_DT = 0.01  # [s] integration step; only the limits see it
 IK_DAMPING = 1e-3
 #: Cost of the two tools' relative pose against the lead tool's pose (solve_pair).
 PAIR_COST = 100.0
+#: A solve gives up once its error (position [m] + STALL_ROTATION_WEIGHT ×
+#: rotation [rad], summed over the tasks it checks) fell by less than
+#: STALL_PROGRESS of itself over the last STALL_WINDOW iterations: an arm
+#: held at a joint limit or collision bound short of an unreachable target.
+#: Over the goggles, face shield and hood transfer builds (22613 converged
+#: solves, 1237 paired) no solve that converged would have stopped; the
+#: failed ones stopped 45-50 % sooner.
+STALL_WINDOW = 30
+STALL_PROGRESS = 0.01
+STALL_ROTATION_WEIGHT = 0.1  # [m/rad]
+#: Solves remembered across ArmIK instances (the transfer and support
+#: pipelines search the same stances for the same first grasp pose).
+SOLVE_CACHE_SIZE = 4096
 
 
 class IkResult(NamedTuple):
@@ -52,6 +71,29 @@ class IkResult(NamedTuple):
     iterations: int
 
 
+_SOLVES: OrderedDict[tuple, IkResult] = OrderedDict()
+
+
+class Stall:
+    """Call with each IK iteration's error; True once it stalls (:data:`STALL_WINDOW`)."""
+
+    def __init__(self) -> None:
+        self._errors: list[float] = []
+
+    def __call__(self, error: float) -> bool:
+        """Records this iteration's error; True if it stalled over the window."""
+        self._errors.append(error)
+        if len(self._errors) <= STALL_WINDOW:
+            return False
+        before = self._errors[-1 - STALL_WINDOW]
+        return before - error < STALL_PROGRESS * before
+
+
+def clear_solve_cache() -> None:
+    """Forgets the remembered solves (for timing IK from cold, as the benchmarks do)."""
+    _SOLVES.clear()
+
+
 class ArmIK:
     """IK for the tool site of either Baxter arm.
 
@@ -61,6 +103,7 @@ class ArmIK:
 
     def __init__(self, tools: Mapping[str, str] | None = None) -> None:
         self.tools = check_tools(tools)
+        self._key = tuple(sorted(self.tools.items()))
         self.model = load_baxter_spec(self.tools).compile()
         self.configuration = mink.Configuration(self.model)
         home = home_configuration()
@@ -96,11 +139,11 @@ class ArmIK:
             for lead in names.ARMS
         }
         self._limits = [
-            mink.ConfigurationLimit(self.model),
-            # Baxter's joint speed limits (URDF: 1.5 rad/s shoulder and elbow,
-            # 4 rad/s wrist) keep each step small, so the linearised collision
-            # limit cannot tunnel through the torso (STACK_NOTES.md).
-            mink.VelocityLimit(
+            # Joint limits, and Baxter's joint speed limits (URDF: 1.5 rad/s
+            # shoulder and elbow, 4 rad/s wrist) that keep each step small, so
+            # the linearised collision limit cannot tunnel through the torso
+            # (STACK_NOTES.md): mink's ConfigurationLimit and VelocityLimit.
+            JointBoxLimit(
                 self.model,
                 {
                     j: (1.5 if j.split("_")[1][0] in "se" else 4.0)
@@ -108,7 +151,7 @@ class ArmIK:
                     for j in names.arm_joints(arm)
                 },
             ),
-            mink.CollisionAvoidanceLimit(
+            NearCollisionLimit(
                 self.model,
                 _collision_pairs(self.model),
                 minimum_distance_from_collisions=0.01,
@@ -144,11 +187,29 @@ class ArmIK:
         qpos = self.home.copy()
         if q_init is not None:
             qpos[self._qpos[arm]] = real_array("q_init", q_init, "7 joint angles [rad]")
+        # A solve is a function of the model (the tools), the arm, the target,
+        # the start and the budget: the same question gets the remembered answer.
+        # Targets are compared to 1e-12 (m, and rotation matrix entries): two
+        # pipelines compose the same grasp pose in different orders.
+        target = (np.round(T, 12) + 0.0).tobytes()  # + 0.0: no -0.0
+        key = (self._key, arm, target, qpos.tobytes(), int(max_iterations))
+        if key in _SOLVES:
+            _SOLVES.move_to_end(key)
+            hit = _SOLVES[key]
+            return hit._replace(q=hit.q.copy())
+        result = self._solve(arm, T, qpos, max_iterations)
+        _SOLVES[key] = result._replace(q=result.q.copy())
+        if len(_SOLVES) > SOLVE_CACHE_SIZE:
+            _SOLVES.popitem(last=False)
+        return result
+
+    def _solve(self, arm: str, T: np.ndarray, qpos: np.ndarray, max_iterations: int) -> IkResult:
         self.configuration.update(qpos)
         task = self._tasks[arm]
         task.set_target(mink.SE3.from_matrix(T))
         self._posture.set_target(qpos)
         tasks = [task, self._posture]
+        stall = Stall()
         for iteration in range(1, max_iterations + 1):
             error = task.compute_error(self.configuration)
             pos_err, rot_err = float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
@@ -160,6 +221,9 @@ class ArmIK:
                     rot_err,
                     iteration - 1,
                 )
+            if stall(pos_err + STALL_ROTATION_WEIGHT * rot_err):
+                return IkResult(self.configuration.q[self._qpos[arm]].copy(), False, pos_err,
+                                rot_err, iteration - 1)
             velocity = mink.solve_ik(
                 self.configuration, tasks, IK_DT, "daqp", damping=IK_DAMPING, limits=self._limits
             )
@@ -210,12 +274,16 @@ class ArmIK:
         pair.set_target(mink.SE3.from_matrix(real_array("T_lead_other", T_lead_other, "(4, 4)")))
         self._posture.set_target(qpos)
         tasks = [task, pair, self._posture]
+        stall = Stall()
         for _ in range(max_iterations):
             e_lead, e_pair = task.compute_error(self.configuration), pair.compute_error(
                 self.configuration)
-            if (np.linalg.norm(e_lead[:3]) < POSITION_TOLERANCE
-                    and np.linalg.norm(e_lead[3:]) < ROTATION_TOLERANCE
-                    and np.linalg.norm(e_pair[:3]) < 0.1 * POSITION_TOLERANCE):
+            lead_p, lead_r = np.linalg.norm(e_lead[:3]), np.linalg.norm(e_lead[3:])
+            pair_p, pair_r = np.linalg.norm(e_pair[:3]), np.linalg.norm(e_pair[3:])
+            if (lead_p < POSITION_TOLERANCE and lead_r < ROTATION_TOLERANCE
+                    and pair_p < 0.1 * POSITION_TOLERANCE):
+                break
+            if stall(float(lead_p + pair_p + STALL_ROTATION_WEIGHT * (lead_r + pair_r))):
                 break
             velocity = mink.solve_ik(
                 self.configuration, tasks, IK_DT, "daqp", damping=IK_DAMPING, limits=self._limits

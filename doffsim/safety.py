@@ -42,6 +42,7 @@ HEAD_REGIONS = ("skull_forehead", "face")
 #: The tool counts as near the head within this distance [m].
 NEAR_HEAD = 0.25
 _SEARCH = 0.5  # [m] clearance search radius; farther reads as 0.5
+_FIRST3 = np.arange(3)  # normal and two tangential force rows of a contact
 
 _BODY_REGION = {
     "pelvis": "pelvis",
@@ -112,6 +113,19 @@ class SafetyMonitor:
         self._human_geoms = [g for g in range(model.ngeom)
                              if self._human[model.geom_bodyid[g]] and model.geom_group[g] == 3]
         self._pairs = self._nearby_pairs()
+        # Bounding spheres cull the pairs that cannot be within the search
+        # radius (most of them, most of the time) before mj_geomDistance.
+        pairs = np.array(self._pairs, dtype=np.int64).reshape(-1, 2)
+        self._pair_robot, self._pair_human = pairs[:, 0].copy(), pairs[:, 1].copy()
+        rbound = model.geom_rbound
+        reach = rbound[self._pair_robot] + rbound[self._pair_human] + _SEARCH
+        unbounded = (rbound[self._pair_robot] <= 0.0) | (rbound[self._pair_human] <= 0.0)
+        self._pair_reach_sq = np.where(unbounded, np.inf, reach * reach)
+        # The same body masks per geom, for the contact arrays.
+        self._human_geom = self._human[model.geom_bodyid]
+        self._elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+        self._pusher_geom = {held: (self._robot | (self._ppe & held))[model.geom_bodyid]
+                             for held in (False, True)}
         self._regions = {b: self._fixed_region(b) for b in human_prefix_bodies}
         # The regions a contact on each body can fall in: a force below all of
         # their peaks so far changes no report, and needs no region lookup.
@@ -188,29 +202,31 @@ class SafetyMonitor:
         self.step_force = 0.0
         n = data.ncon
         if n:
-            g1, g2 = data.contact.geom1[:n], data.contact.geom2[:n]
-            b1, b2 = model.geom_bodyid[g1], model.geom_bodyid[g2]
+            contact = data.contact
+            g1, g2 = contact.geom1[:n], contact.geom2[:n]
             # Pushers: the robot always, PPE only while the robot holds it
             # (PPE the robot does not hold is the person's own business).
-            pusher = self._robot | (self._ppe & self._held(data))
-            human_first = self._human[b1] & pusher[b2]
-            human_second = self._human[b2] & pusher[b1]
+            pusher = self._pusher_geom[self._held(data)]
+            human_first = self._human_geom[g1] & pusher[g2]
+            human_second = self._human_geom[g2] & pusher[g1]
             touching = np.flatnonzero(human_first | human_second)
             if touching.size:
-                human_geoms = np.where(human_first, g1, g2)
-                points = data.contact.pos[:n]
-            for k in touching:
-                mujoco.mj_contactForce(model, data, int(k), self._force6)
-                force = float(np.linalg.norm(self._force6[:3]))
-                self.step_force = max(self.step_force, force)
-                geom = int(human_geoms[k])
-                if force > min(self.force[r] for r in
-                               self._candidates[int(model.geom_bodyid[geom])]):
-                    region = self.region(data, geom, points[k])
-                    self.force[region] = max(self.force[region], force)
+                human_geoms = np.where(human_first, g1, g2)[touching]
+                points = contact.pos[touching]
+                forces = self._contact_forces(data, contact, touching)
+                self.step_force = float(forces.max())
+                for force, geom, point in zip(forces.tolist(), human_geoms.tolist(), points,
+                                              strict=True):
+                    if force > min(self.force[r] for r in
+                                   self._candidates[int(model.geom_bodyid[geom])]):
+                        region = self.region(data, geom, point)
+                        self.force[region] = max(self.force[region], force)
         if not distances:
             return
-        for r, h in self._pairs:
+        x = data.geom_xpos
+        d = np.take(x, self._pair_robot, axis=0) - np.take(x, self._pair_human, axis=0)
+        for k in np.flatnonzero(np.einsum("ij,ij->i", d, d) < self._pair_reach_sq):
+            r, h = self._pairs[k]
             distance = mujoco.mj_geomDistance(model, data, r, h, _SEARCH, self._fromto)
             if distance < _SEARCH:
                 region = self.region(data, h, self._fromto[3:])
@@ -220,6 +236,24 @@ class SafetyMonitor:
             if np.linalg.norm(data.site_xpos[site] - head) < NEAR_HEAD:
                 mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, site, self._vel, 0)
                 self.tool_speed = max(self.tool_speed, float(np.linalg.norm(self._vel[3:])))
+
+    def _contact_forces(self, data: mujoco.MjData, contact, touching: np.ndarray) -> np.ndarray:
+        """Norms of the normal and tangential forces [N] of some contacts.
+
+        With elliptic cones a contact's force in its frame is its efc_force
+        rows (what mj_contactForce copies); pyramidal cones need the decoding.
+        """
+        if self._elliptic:
+            adr, dim = contact.efc_address[touching], contact.dim[touching]
+            rows = adr[:, None] + _FIRST3
+            use = (adr[:, None] >= 0) & (dim[:, None] > _FIRST3)
+            f = np.where(use, data.efc_force[np.where(use, rows, 0)], 0.0)
+            return np.sqrt(np.einsum("ij,ij->i", f, f))
+        out = np.empty(touching.size)
+        for i, k in enumerate(touching.tolist()):
+            mujoco.mj_contactForce(self.model, data, k, self._force6)
+            out[i] = np.linalg.norm(self._force6[:3])
+        return out
 
     def _held(self, data: mujoco.MjData) -> bool:
         return bool(data.eq_active[self._robot_welds].any()) if self._robot_welds.size else False

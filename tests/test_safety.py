@@ -90,3 +90,43 @@ def test_worn_ppe_counts_only_while_the_robot_holds_it(scene):
     held.update(data)
     forces = held.report().peak_force
     assert forces["face"] + forces["skull_forehead"] > 0.0
+
+
+def test_forces_and_clearances_match_a_pair_by_pair_reading(scene):
+    """The vectorised contact forces and the bounding-sphere cull change no number.
+
+    Reference: mj_contactForce per contact and mj_geomDistance over every
+    watched pair (no cull), to 1e-9 N and 1e-12 m.
+    """
+    model, handle = scene
+    data = mujoco.MjData(model)
+    handle.reset(model, data)
+    mujoco.mj_kinematics(model, data)
+    torso = handle.human.bodies["torso"]
+    capsules = [g for g in range(model.ngeom) if model.geom_bodyid[g] == torso
+                and model.geom_group[g] == 3
+                and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE]
+    middle = max(capsules, key=lambda g: model.geom_size[g][0])
+    chest = data.geom_xpos[middle] - np.array([model.geom_size[middle][0] - 0.015, 0.0, 0.0])
+    _tool_at(model, handle, data, chest, approach=[1.0, 0.0, 0.0])
+    mujoco.mj_step(model, data)  # contact forces need a solved step
+    monitor = SafetyMonitor(model, handle)
+    monitor.update(data)
+    robot = {b for b in range(model.nbody)
+             if not model.body(b).name.startswith(("human/", "ppe/", "bin/")) and b > 0}
+    human = {b for b in range(model.nbody) if model.body(b).name.startswith("human/")}
+    force6 = np.zeros(6)
+    expected_peak = 0.0
+    for k in range(data.ncon):
+        b1 = model.geom_bodyid[data.contact.geom1[k]]
+        b2 = model.geom_bodyid[data.contact.geom2[k]]
+        if (b1 in human and b2 in robot) or (b2 in human and b1 in robot):
+            mujoco.mj_contactForce(model, data, k, force6)
+            expected_peak = max(expected_peak, float(np.linalg.norm(force6[:3])))
+    assert expected_peak > 0.0
+    assert monitor.step_force == pytest.approx(expected_peak, abs=1e-9)
+    assert max(monitor.report().peak_force.values()) == pytest.approx(expected_peak, abs=1e-9)
+    fromto = np.zeros(6)
+    closest = min(mujoco.mj_geomDistance(model, data, r, h, 0.5, fromto)
+                  for r, h in monitor._pairs)
+    assert min(monitor.report().min_clearance.values()) == pytest.approx(closest, abs=1e-12)

@@ -103,22 +103,24 @@ class _Servos:
 
     def __init__(self, handle: SceneHandle, plan: Plan, model: mujoco.MjModel,
                  tremor: float, seed: int) -> None:
-        self.human = np.asarray(handle.human.actuators)
-        self.arms = {arm: np.asarray(handle.arms[arm].actuators) for arm in robot_names.ARMS}
+        self.human = _as_slice(handle.human.actuators)
+        self.arms = {arm: _as_slice(handle.arms[arm].actuators) for arm in robot_names.ARMS}
         self.plan = plan
         self.tremor_std = tremor
         self.rng = np.random.default_rng(seed)
-        self.noise = np.zeros(self.human.size)
+        self.noise = np.zeros(len(handle.human.actuators))
         arm_joints = human_names.arm_joints("left") + human_names.arm_joints("right")
         self.arm_mask = np.array([j in arm_joints for j in human_names.JOINTS])
         self.low, self.high = model.actuator_ctrlrange[self.human].T
         self.decay = np.exp(-model.opt.timestep / TREMOR_TIME)
+        self.kick = self.tremor_std * np.sqrt(1.0 - self.decay**2)
 
     def set(self, data: mujoco.MjData, human: np.ndarray, robot: np.ndarray) -> None:
         if self.tremor_std > 0:  # the generator's tremor, per physics step
-            kick = self.tremor_std * np.sqrt(1.0 - self.decay**2)
-            self.noise = self.decay * self.noise + kick * self.rng.standard_normal(self.noise.size)
-            human = np.clip(human + np.where(self.arm_mask, self.noise, 0.0), self.low, self.high)
+            self.noise = self.decay * self.noise + self.kick * self.rng.standard_normal(
+                self.noise.size)
+            human = np.minimum(np.maximum(human + np.where(self.arm_mask, self.noise, 0.0),
+                                          self.low), self.high)
         data.ctrl[self.human] = human
         data.ctrl[self.arms["left"]] = robot[:7]
         data.ctrl[self.arms["right"]] = robot[7:]
@@ -239,6 +241,14 @@ class _Runner:
             robot_penetration=self.penetration, grasp_failures=tuple(self.failures),
             released_ties=tuple(self.released), warnings=MappingProxyType(warning_counts(data)),
         )
+
+
+def _as_slice(indices) -> slice | np.ndarray:
+    """A run of consecutive indices as a slice (cheaper to index with), else the array."""
+    a = np.asarray(indices, dtype=np.int64)
+    if a.size and np.all(np.diff(a) == 1):
+        return slice(int(a[0]), int(a[-1]) + 1)
+    return a
 
 
 def _min_jerk(tau: float) -> float:

@@ -64,7 +64,8 @@ from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX, descends
 from doffsim.human import names as human_names
 from doffsim.human.model import build_human
 from doffsim.human_ik import ARM_SPEED, SPINE_SPEED
-from doffsim.ik import ArmIK
+from doffsim.ik import STALL_ROTATION_WEIGHT, ArmIK, Stall
+from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D, HANDS_TO_FACE_RATE_HZ
 from doffsim.optimize import OffsetSpline, OptimizationResult, build_problem, solve_cem
 from doffsim.optimize.rollout import RolloutEvaluator
@@ -329,11 +330,8 @@ class _BodyIK:
                 cost[j] = _POSTURE_COSTS["arm"]
         self.posture = mink.PostureTask(model, cost=cost)
         self.posture.set_target(q0)
-        self.limits = [
-            mink.ConfigurationLimit(model),
-            mink.VelocityLimit(model, dict(zip(human_names.JOINTS, 2.0 * PERSON_JOINT_SPEEDS,
-                                               strict=True))),
-        ]
+        self.limits = [JointBoxLimit(model, dict(zip(human_names.JOINTS, 2.0 * PERSON_JOINT_SPEEDS,
+                                                     strict=True)))]
 
     def track(self, targets: np.ndarray) -> tuple[np.ndarray, float, float]:
         """Joint values (n, 28) following body targets (n, 4, 4) [stance frame], warm-started.
@@ -505,13 +503,11 @@ class _CarryIK:
             if arm == "left":
                 pairs.append((geoms(links), geoms(subtree(f"{other}_upper_elbow"))))
         self.limits = [
-            mink.ConfigurationLimit(model),
-            mink.VelocityLimit(model, {j: (1.5 if j.split("_")[1][0] in "se" else 4.0)
-                                       for arm in robot_names.ARMS
-                                       for j in robot_names.arm_joints(arm)}),
-            mink.CollisionAvoidanceLimit(model, pairs,
-                                         minimum_distance_from_collisions=SELF_CLEARANCE,
-                                         collision_detection_distance=0.05),
+            JointBoxLimit(model, {j: (1.5 if j.split("_")[1][0] in "se" else 4.0)
+                                  for arm in robot_names.ARMS
+                                  for j in robot_names.arm_joints(arm)}),
+            NearCollisionLimit(model, pairs, minimum_distance_from_collisions=SELF_CLEARANCE,
+                               collision_detection_distance=0.05),
         ]
         self.qpos = {arm: np.array([model.joint(j).qposadr[0] for j in robot_names.arm_joints(arm)])
                      for arm in robot_names.ARMS}
@@ -525,10 +521,13 @@ class _CarryIK:
         task = self.tasks[arm]
         task.set_target(mink.SE3.from_matrix(T))
         self.posture.set_target(qpos)
+        stall = Stall()
         for _ in range(max_iterations):
             error = task.compute_error(self.configuration)
-            if (np.linalg.norm(error[:3]) < IK_POSITION_TOLERANCE
-                    and np.linalg.norm(error[3:]) < IK_ROTATION_TOLERANCE):
+            position, rotation = np.linalg.norm(error[:3]), np.linalg.norm(error[3:])
+            if position < IK_POSITION_TOLERANCE and rotation < IK_ROTATION_TOLERANCE:
+                break
+            if stall(float(position + STALL_ROTATION_WEIGHT * rotation)):
                 break
             velocity = mink.solve_ik(self.configuration, [task, self.posture], CARRY_IK_DT,
                                      "daqp", damping=IK_DAMPING, limits=self.limits)

@@ -1,0 +1,130 @@
+"""Faster equivalents of mink's limits: the same constraints, fewer QP rows.
+
+Collision avoidance. ``mink.CollisionAvoidanceLimit`` returns one QP row per geom pair it watches
+(657 for Baxter's two arms against the torso and each other), and every pair
+farther apart than the detection distance gets the row ``0 · Δq <= ∞``. Such
+a row constrains nothing, but the QP solver still carries it: with Baxter's
+arms it made one IK iteration 1.6 times as slow as without collision limits
+(``benchmarks/run.py``, ``ik_iterations_per_second``). :class:`NearCollisionLimit`
+returns the same constraint without those rows, and culls the far pairs by
+their bounding spheres with one gather per side.
+
+The rows it keeps are mink's own (``compute_contact_normal_jacobian``, the
+same bound and sign), so the feasible set of every QP is unchanged.
+
+Joint limits. mink's ``ConfigurationLimit`` and ``VelocityLimit`` are two
+boxes on the step ``Δq`` (4 rows per joint, rebuilt every iteration);
+:class:`JointBoxLimit` is their intersection, one box (2 rows per joint,
+the matrix built once), for models of hinge and slide joints.
+"""
+
+from __future__ import annotations
+
+import mink
+import mujoco
+import numpy as np
+from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
+
+from doffsim.errors import InvalidValueError
+
+_BOX_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+
+
+class NearCollisionLimit(mink.CollisionAvoidanceLimit):
+    """``mink.CollisionAvoidanceLimit`` without the rows of pairs out of detection range.
+
+    Takes mink's arguments (``model``, ``geom_pairs``, distances, gain, ...).
+    """
+
+    def __init__(self, model: mujoco.MjModel, *args, **kwargs) -> None:
+        super().__init__(model, *args, **kwargs)
+        pairs = np.array(self.geom_id_pairs, dtype=np.int64).reshape(-1, 2)
+        self._g1, self._g2 = pairs[:, 0].copy(), pairs[:, 1].copy()
+        rbound = model.geom_rbound
+        # A geom without a bounding sphere (a plane, a height field) is never culled.
+        self._always = (rbound[self._g1] <= 0.0) | (rbound[self._g2] <= 0.0)
+        reach = rbound[self._g1] + rbound[self._g2] + self.collision_detection_distance
+        self._reach_sq = np.where(self._always, np.inf, reach * reach)
+
+    def near_pairs(self, data: mujoco.MjData) -> np.ndarray:
+        """Indices into ``geom_id_pairs`` whose bounding spheres are within detection range."""
+        x = data.geom_xpos
+        d = np.take(x, self._g1, axis=0) - np.take(x, self._g2, axis=0)
+        return np.flatnonzero(np.einsum("ij,ij->i", d, d) <= self._reach_sq)
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration,
+                                dt: float) -> mink.Constraint:
+        """The rows (``G Δq <= h``) of mink's limit for the pairs within the detection distance."""
+        model, data = self.model, configuration.data
+        distmax = self.collision_detection_distance
+        rows, bounds = [], []
+        for idx in self.near_pairs(data):
+            g1, g2 = int(self._g1[idx]), int(self._g2[idx])
+            dist = mujoco.mj_geomDistance(model, data, g1, g2, distmax, self._fromto)
+            if abs(dist - distmax) < 1e-12:  # farther than distmax (mink's test)
+                continue
+            row = compute_contact_normal_jacobian(
+                model, data, g1, g2, self._fromto, self._normal, self._jac1, self._jac2)
+            if dist > self.minimum_distance_from_collisions:
+                bound = (self.gain * (dist - self.minimum_distance_from_collisions) / dt
+                         + self.bound_relaxation)
+            else:
+                bound = self.bound_relaxation
+            rows.append((-1.0 if dist >= 0 else 1.0) * row)
+            bounds.append(bound)
+        if not rows:
+            return mink.Constraint()
+        return mink.Constraint(G=np.array(rows), h=np.array(bounds))
+
+
+class JointBoxLimit(mink.Limit):
+    """mink's ``ConfigurationLimit(model, gain)`` and ``VelocityLimit(model, velocities)`` in one.
+
+    Per degree of freedom ``i`` the step is bounded by
+    ``-min(gain (q_i - lower_i), v_i dt) <= Δq_i <= min(gain (upper_i - q_i), v_i dt)``,
+    each term computed as mink computes it.
+
+    Args:
+        model: A model of hinge and slide joints.
+        velocities: Joint name -> speed limit [rad/s or m/s] (mink's VelocityLimit).
+        gain: mink's ConfigurationLimit gain.
+
+    Raises:
+        InvalidValueError: For a model with free or ball joints.
+    """
+
+    def __init__(self, model: mujoco.MjModel, velocities, gain: float = 0.95) -> None:
+        odd = [model.joint(j).name for j in range(model.njnt)
+               if int(model.jnt_type[j]) not in _BOX_JOINTS]
+        if odd:
+            raise InvalidValueError(f"JointBoxLimit takes hinge and slide joints only; got {odd}")
+        configuration = mink.ConfigurationLimit(model, gain=gain)
+        velocity = mink.VelocityLimit(model, velocities)
+        self.gain = gain
+        qposadr = model.jnt_qposadr[model.dof_jntid]  # dof -> its qpos entry
+        self._cfg = np.asarray(configuration.indices, dtype=np.int64)
+        self._cfg_q = qposadr[self._cfg]
+        self._lower = configuration.lower[self._cfg_q]
+        self._upper = configuration.upper[self._cfg_q]
+        self._speed = np.full(model.nv, np.inf)
+        if len(velocity.indices):
+            self._speed[np.asarray(velocity.indices, dtype=np.int64)] = velocity.limit
+        limited = np.zeros(model.nv, dtype=bool)
+        limited[self._cfg] = True
+        limited |= np.isfinite(self._speed)
+        self._rows = np.flatnonzero(limited)
+        eye = np.eye(model.nv)[self._rows]
+        self._G = np.vstack([eye, -eye])
+        self._G.setflags(write=False)
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration,
+                                dt: float) -> mink.Constraint:
+        """``G Δq <= h`` with ``G = [I; -I]`` over the limited degrees of freedom."""
+        if not self._rows.size:
+            return mink.Constraint()
+        q = configuration.q
+        up = self._speed * dt
+        down = up.copy()
+        up[self._cfg] = np.minimum(up[self._cfg], self.gain * (self._upper - q[self._cfg_q]))
+        down[self._cfg] = np.minimum(down[self._cfg], self.gain * (q[self._cfg_q] - self._lower))
+        return mink.Constraint(G=self._G, h=np.concatenate([up[self._rows], down[self._rows]]))

@@ -1,0 +1,153 @@
+"""Baxter's IK: the compact collision limit, the solve memo, the stall exit."""
+
+import mink
+import numpy as np
+import pytest
+
+from doffsim import ik as ik_module  # the solve memo
+from doffsim.errors import DoffsimError
+from doffsim.ik import IK_DT, STALL_WINDOW, ArmIK, _collision_pairs, clear_solve_cache
+from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
+from doffsim.robot import names
+
+
+@pytest.fixture(scope="module")
+def ik():
+    return ArmIK()
+
+
+def _arm_q(ik, arm):
+    return ik.home[[ik.model.joint(j).qposadr[0] for j in names.arm_joints(arm)]]
+
+
+def _folded_configurations(ik, count=40, seed=3):
+    """Arm configurations spread over the joint range, many near the torso or the other arm."""
+    rng = np.random.default_rng(seed)
+    lo, hi = ik.model.jnt_range[:, 0], ik.model.jnt_range[:, 1]
+    out = []
+    for _ in range(count):
+        q = ik.home.copy()
+        for j in range(ik.model.njnt):
+            if ik.model.jnt_limited[j]:
+                q[ik.model.jnt_qposadr[j]] = rng.uniform(lo[j], hi[j])
+        out.append(q)
+    return out
+
+
+def test_near_collision_limit_keeps_exactly_minks_finite_rows(ik):
+    full = mink.CollisionAvoidanceLimit(
+        ik.model, _collision_pairs(ik.model),
+        minimum_distance_from_collisions=0.01, collision_detection_distance=0.05)
+    near = ik._limits[-1]
+    assert isinstance(near, NearCollisionLimit)
+    assert near.geom_id_pairs == full.geom_id_pairs
+    configuration = mink.Configuration(ik.model)
+    rows_seen = 0
+    for q in _folded_configurations(ik):
+        configuration.update(q)
+        a = full.compute_qp_inequalities(configuration, IK_DT)
+        b = near.compute_qp_inequalities(configuration, IK_DT)
+        finite = np.isfinite(a.h)
+        if not finite.any():
+            assert b.inactive
+            continue
+        rows_seen += int(finite.sum())
+        # Same rows (any order), to round-off (1e-12).
+        key = np.lexsort(np.column_stack([a.G[finite], a.h[finite]]).T)
+        key_b = np.lexsort(np.column_stack([b.G, b.h]).T)
+        np.testing.assert_allclose(b.G[key_b], a.G[finite][key], atol=1e-12)
+        np.testing.assert_allclose(b.h[key_b], a.h[finite][key], atol=1e-12)
+    assert rows_seen > 0, "no configuration brought a pair within detection range"
+
+
+def test_a_repeated_solve_is_remembered_and_copied(ik):
+    clear_solve_cache()
+    T = ik.tool_pose("right", _arm_q(ik, "right") + 0.2)
+    first = ik.solve("right", T)
+    assert first.converged
+    assert len(ik_module._SOLVES) == 1
+    first.q[:] = 99.0  # the caller's copy; the memo keeps its own
+    second = ArmIK().solve("right", T)  # another instance with the same tools
+    assert len(ik_module._SOLVES) == 1
+    assert second.converged and not np.any(second.q == 99.0)
+    clear_solve_cache()
+    third = ik.solve("right", T)
+    np.testing.assert_array_equal(third.q, second.q)  # deterministic from cold
+    # Another budget or start is another question.
+    ik.solve("right", T, max_iterations=299)
+    assert len(ik_module._SOLVES) == 2
+
+
+def test_an_unreachable_target_stops_once_it_stalls(ik):
+    clear_solve_cache()
+    far = np.eye(4)
+    far[:3, 3] = (3.0, -1.0, 2.0)  # 3 m away: the arm stretches toward it and stops
+    result = ik.solve("right", far, max_iterations=2000)
+    assert not result.converged
+    assert STALL_WINDOW < result.iterations < 2000
+    # A target in reach still converges with the stall rule on.
+    T = ik.tool_pose("right", _arm_q(ik, "right") + np.array([0.8, -0.5, 0.5, 0.6, 0, 0, 0]))
+    assert ik.solve("right", T, max_iterations=400).converged
+
+
+def test_a_pair_toward_an_unreachable_goal_stops_but_stays_closed(ik, monkeypatch):
+    q0 = {arm: _arm_q(ik, arm) for arm in names.ARMS}
+    T_lead = ik.tool_pose("right", q0["right"])
+    T_lead_other = np.linalg.inv(T_lead) @ ik.tool_pose("left", q0["left"])
+    far = T_lead.copy()
+    far[:3, 3] += (2.5, 0.0, 0.0)
+    calls = []
+    original = mink.solve_ik
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(mink, "solve_ik", counted)
+    _, lead_error, closure = ik.solve_pair("right", far, T_lead_other, q0, max_iterations=2000)
+    assert lead_error > 0.5
+    assert closure < 1e-3  # the pair stays closed to 1 mm
+    assert STALL_WINDOW < len(calls) < 2000
+
+
+def _box(constraint, nv):
+    """Per-dof upper and lower step bounds of axis-aligned rows ``±e_i Δq <= h``."""
+    up, down = np.full(nv, np.inf), np.full(nv, np.inf)
+    for row, h in zip(constraint.G, constraint.h, strict=True):
+        (i,) = np.flatnonzero(row)
+        if row[i] > 0:
+            up[i] = min(up[i], h / row[i])
+        else:
+            down[i] = min(down[i], h / -row[i])
+    return up, down
+
+
+def test_joint_box_limit_is_minks_two_joint_limits(ik):
+    speeds = {j: (1.5 if j.split("_")[1][0] in "se" else 4.0)
+              for arm in names.ARMS for j in names.arm_joints(arm)}
+    box = JointBoxLimit(ik.model, speeds)
+    mink_limits = [mink.ConfigurationLimit(ik.model), mink.VelocityLimit(ik.model, speeds)]
+    configuration = mink.Configuration(ik.model)
+    rng = np.random.default_rng(7)
+    lo, hi = ik.model.jnt_range[:, 0], ik.model.jnt_range[:, 1]
+    nv = ik.model.nv
+    for k in range(30):
+        # Inside the range, and (every third) a little outside it.
+        q = rng.uniform(lo - 0.05 * (k % 3 == 0), hi + 0.05 * (k % 3 == 0))
+        configuration.update(q)
+        ours = box.compute_qp_inequalities(configuration, IK_DT)
+        theirs = [limit.compute_qp_inequalities(configuration, IK_DT) for limit in mink_limits]
+        up, down = _box(ours, nv)
+        bounds = [_box(c, nv) for c in theirs]
+        np.testing.assert_array_equal(up, np.minimum(bounds[0][0], bounds[1][0]))
+        np.testing.assert_array_equal(down, np.minimum(bounds[0][1], bounds[1][1]))
+    assert ours.G.shape[0] == 2 * nv < sum(c.G.shape[0] for c in theirs)
+
+
+def test_joint_box_limit_refuses_free_joints():
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body><freejoint/><geom size='0.1'/></body></worldbody></mujoco>")
+    with pytest.raises(DoffsimError, match="hinge and slide"):
+        JointBoxLimit(model, {})
