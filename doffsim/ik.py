@@ -43,8 +43,8 @@ PAIR_COST = 100.0
 #: STALL_PROGRESS of itself over the last STALL_WINDOW iterations: an arm
 #: held at a joint limit or collision bound short of an unreachable target.
 #: Over the goggles, face shield and hood transfer builds (22613 converged
-#: solves, 1237 paired) no solve that converged would have stopped; the
-#: failed ones stopped 45-50 % sooner.
+#: solves) no solve that converged would have stopped; the failed ones
+#: stopped 45-50 % sooner. Single-arm solves only (not solve_pair).
 STALL_WINDOW = 30
 STALL_PROGRESS = 0.01
 STALL_ROTATION_WEIGHT = 0.1  # [m/rad]
@@ -274,16 +274,15 @@ class ArmIK:
         pair.set_target(mink.SE3.from_matrix(real_array("T_lead_other", T_lead_other, "(4, 4)")))
         self._posture.set_target(qpos)
         tasks = [task, pair, self._posture]
-        stall = Stall()
+        # No stall exit here: stopping the pair early where the lead cannot
+        # reach (a removal or placement waypoint) moved the two-arm paths
+        # enough to change which coverall removals succeeded (2 of 10).
         for _ in range(max_iterations):
             e_lead, e_pair = task.compute_error(self.configuration), pair.compute_error(
                 self.configuration)
-            lead_p, lead_r = np.linalg.norm(e_lead[:3]), np.linalg.norm(e_lead[3:])
-            pair_p, pair_r = np.linalg.norm(e_pair[:3]), np.linalg.norm(e_pair[3:])
-            if (lead_p < POSITION_TOLERANCE and lead_r < ROTATION_TOLERANCE
-                    and pair_p < 0.1 * POSITION_TOLERANCE):
-                break
-            if stall(float(lead_p + pair_p + STALL_ROTATION_WEIGHT * (lead_r + pair_r))):
+            if (np.linalg.norm(e_lead[:3]) < POSITION_TOLERANCE
+                    and np.linalg.norm(e_lead[3:]) < ROTATION_TOLERANCE
+                    and np.linalg.norm(e_pair[:3]) < 0.1 * POSITION_TOLERANCE):
                 break
             velocity = mink.solve_ik(
                 self.configuration, tasks, IK_DT, "daqp", damping=IK_DAMPING, limits=self._limits

@@ -90,26 +90,6 @@ def test_an_unreachable_target_stops_once_it_stalls(ik):
     assert ik.solve("right", T, max_iterations=400).converged
 
 
-def test_a_pair_toward_an_unreachable_goal_stops_but_stays_closed(ik, monkeypatch):
-    q0 = {arm: _arm_q(ik, arm) for arm in names.ARMS}
-    T_lead = ik.tool_pose("right", q0["right"])
-    T_lead_other = np.linalg.inv(T_lead) @ ik.tool_pose("left", q0["left"])
-    far = T_lead.copy()
-    far[:3, 3] += (2.5, 0.0, 0.0)
-    calls = []
-    original = mink.solve_ik
-
-    def counted(*args, **kwargs):
-        calls.append(1)
-        return original(*args, **kwargs)
-
-    monkeypatch.setattr(mink, "solve_ik", counted)
-    _, lead_error, closure = ik.solve_pair("right", far, T_lead_other, q0, max_iterations=2000)
-    assert lead_error > 0.5
-    assert closure < 1e-3  # the pair stays closed to 1 mm
-    assert STALL_WINDOW < len(calls) < 2000
-
-
 def _box(constraint, nv):
     """Per-dof upper and lower step bounds of axis-aligned rows ``±e_i Δq <= h``."""
     up, down = np.full(nv, np.inf), np.full(nv, np.inf)
