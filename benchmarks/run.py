@@ -16,7 +16,8 @@ targets for 2 cores in brackets):
     study_scaling_10_to_40    the same with 40 subjects ÷ 10 subjects [≤ 4.4] (``--scaling``)
     optimizer_vs_slsqp        doffsim's CEM time to reach the cost SLSQP reaches on the same
                               transfer problem ÷ SLSQP's time [≤ 0.2]
-    ik_iterations_per_second  mink + daqp, one arm and two arms (reference)
+    ik_iterations_per_second  mink + daqp, one arm and two arms (reference), and
+                              ik_limits_speedup: against mink's stock limits, same process
 
     python benchmarks/run.py [--study] [--scaling] [--skip-stance-search]
 
@@ -104,25 +105,50 @@ def scene_figures(put) -> None:
 
 
 def ik_figures(put) -> None:
-    """mink + daqp iterations per second, one arm and the paired two-arm solve."""
-    from doffsim.ik import ArmIK, clear_solve_cache
+    """mink + daqp iterations per second, one arm and the paired two-arm solve.
 
-    ik = ArmIK({"left": "gripper", "right": "gripper"})
-    far = np.eye(4)
-    far[:3, 3] = (3.0, -1.0, 2.0)  # out of reach: every call runs its whole budget
-    iterations = 200
+    Baseline side by side: the same solves with mink's stock limits
+    (ConfigurationLimit, VelocityLimit, CollisionAvoidanceLimit) in place of
+    ``doffsim.ik_limits`` (the same QP feasible set with fewer rows).
+    """
+    import mink
 
-    def one() -> None:
-        clear_solve_cache()  # time the iterations, not the memo
-        result = ik.solve("right", far, max_iterations=iterations)
-        assert result.iterations == iterations
+    from doffsim.ik import ArmIK, _collision_pairs, clear_solve_cache
+    from doffsim.robot import names
 
-    put("ik_iterations_per_second_one_arm", iterations / _best_of(one))
-    q0 = {arm: ik.home[ik._qpos[arm]] for arm in ("left", "right")}
-    apart = np.eye(4)
-    apart[:3, 3] = (0.0, 0.4, 0.0)
-    put("ik_iterations_per_second_two_arms",
-        iterations / _best_of(lambda: ik.solve_pair("right", far, apart, q0, iterations)))
+    tools = {"left": "gripper", "right": "gripper"}
+    ik, stock = ArmIK(tools), ArmIK(tools)
+    speeds = {j: (1.5 if j.split("_")[1][0] in "se" else 4.0)
+              for arm in names.ARMS for j in names.arm_joints(arm)}
+    stock._limits = [
+        mink.ConfigurationLimit(stock.model), mink.VelocityLimit(stock.model, speeds),
+        mink.CollisionAvoidanceLimit(stock.model, _collision_pairs(stock.model),
+                                     minimum_distance_from_collisions=0.01,
+                                     collision_detection_distance=0.05)]
+    q0 = {arm: ik.home[ik._qpos[arm]] for arm in names.ARMS}
+    # A reachable target 1.7 rad of shoulder travel away: the joint speed
+    # limit keeps every iteration of the budget busy (no convergence, no stall).
+    q_far = q0["right"] + np.array([-1.2, 0.6, 0.0, -0.8, 0.0, 0.0, 0.0])
+    far = ik.tool_pose("right", q_far)
+    iterations = 60
+    rates = {}
+    for name, solver in (("doffsim", ik), ("mink", stock)):
+        def one(solver=solver) -> None:
+            clear_solve_cache()  # time the iterations, not the memo
+            result = solver.solve("right", far, max_iterations=iterations)
+            assert result.iterations == iterations and not result.converged
+        rates[name] = iterations / _best_of(one)
+    put("ik_iterations_per_second_one_arm", rates["doffsim"])
+    put("ik_iterations_per_second_one_arm_mink_limits", rates["mink"])
+    put("ik_limits_speedup_one_arm", rates["doffsim"] / rates["mink"])
+    apart = ik.tool_pose("right", q0["right"])
+    T_lead_other = np.linalg.inv(apart) @ ik.tool_pose("left", q0["left"])
+    pair = {name: iterations / _best_of(
+        lambda solver=solver: solver.solve_pair("right", far, T_lead_other, q0, iterations))
+        for name, solver in (("doffsim", ik), ("mink", stock))}
+    put("ik_iterations_per_second_two_arms", pair["doffsim"])
+    put("ik_iterations_per_second_two_arms_mink_limits", pair["mink"])
+    put("ik_limits_speedup_two_arms", pair["doffsim"] / pair["mink"])
 
 
 def _transfer_setup():
