@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 from doffsim.pipelines.capsules import (
     Capsules,
     nearest_capsule_distance,
+    nearest_capsule_distance_within,
     point_capsule_distance,
 )
 
@@ -45,3 +46,21 @@ def test_nearest_equals_the_minimum_of_the_batched_form(seed, m):
     np.testing.assert_allclose(nearest_capsule_distance(points, caps),
                                point_capsule_distance(points, caps).min(axis=-1),
                                atol=1e-9)  # [m]: the two expansions round differently
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), m=st.integers(1, 8),
+       within=st.floats(0.0, 1.0))
+def test_within_is_exact_below_the_margin_and_far_above_it(seed, m, within):
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(m, 3)) * 0.3
+    b = a + rng.normal(size=(m, 3)) * 0.2
+    caps = _capsules(a, b, rng.uniform(0.01, 0.2, m))
+    points = rng.normal(size=(4, 50, 3)) * 1.5  # many well outside the capsules' box
+    full = nearest_capsule_distance(points, caps)
+    near = nearest_capsule_distance_within(points, caps, within)
+    below = full < within
+    np.testing.assert_array_equal(near[below], full[below])  # the same numbers, bit for bit
+    skipped = np.isinf(near)
+    assert np.all(full[skipped] >= within)  # only points at or beyond the margin are skipped
+    np.testing.assert_array_equal(near[~skipped], full[~skipped])

@@ -123,6 +123,32 @@ def nearest_capsule_distance(points: np.ndarray, capsules: Capsules) -> np.ndarr
     return best
 
 
+def nearest_capsule_distance_within(points: np.ndarray, capsules: Capsules,
+                                    within: float) -> np.ndarray:
+    """:func:`nearest_capsule_distance` where it is below ``within`` [m]; +inf elsewhere.
+
+    Points outside the capsules' axis-aligned box grown by the largest
+    radius and ``within`` are farther than ``within`` from every capsule
+    surface and are not computed (+inf); the others get exactly the numbers
+    of :func:`nearest_capsule_distance`. For costs that only see distances
+    below a margin (clearance, sinking in), this skips most points.
+
+    Args:
+        points: (..., 3) [m], in the capsules' frame.
+        capsules: m >= 1 capsules.
+        within: Distances at or above this may read +inf [m].
+    """
+    p = np.asarray(points, dtype=float)
+    grow = float(capsules.radius.max()) + float(within)
+    lo = np.minimum(capsules.a, capsules.b).min(axis=0) - grow
+    hi = np.maximum(capsules.a, capsules.b).max(axis=0) + grow
+    near = np.all((p >= lo) & (p <= hi), axis=-1)
+    out = np.full(p.shape[:-1], np.inf)
+    if near.any():
+        out[near] = nearest_capsule_distance(p[near], capsules)
+    return out
+
+
 def body_geoms(model: mujoco.MjModel, bodies: set[int], group: int = 3) -> list[int]:
     """Geom ids of a set of bodies in one geom group (3 = collision)."""
     return [g for g in range(model.ngeom)

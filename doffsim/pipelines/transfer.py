@@ -51,7 +51,7 @@ from doffsim.optimize import (
 )
 from doffsim.optimize.rollout import RolloutEvaluator
 from doffsim.pipelines.approach import PathCheck, approach_trajectory, joint_move
-from doffsim.pipelines.capsules import nearest_capsule_distance
+from doffsim.pipelines.capsules import nearest_capsule_distance_within
 from doffsim.pipelines.planning_model import (
     CARRIED,
     STEPS_PER_FRAME,
@@ -635,14 +635,18 @@ class _TransferCost:
         a, b2, r = geom_capsules_from_sensors(setup.planning, sub, setup.planning.robot_geoms)
         points = np.concatenate([a, b2], axis=-2)  # (batch, n/k, 2m, 3)
         radius = np.concatenate([r, r])
-        d = nearest_capsule_distance(points, self.upper_body) - radius
+        # Only distances below CLEARANCE count; farther points read +inf.
+        d = nearest_capsule_distance_within(points, self.upper_body,
+                                            CLEARANCE + float(radius.max())) - radius
         gap = np.maximum(CLEARANCE - d.min(axis=-1), 0.0)
         clearance = (gap**2).mean(axis=1)
         # The held part must not sink into the head (it starts touching it).
         ia, ib, ir = geom_capsules_from_sensors(setup.planning, sub, setup.planning.item_geoms)
         item_points = np.concatenate([ia, 0.5 * (ia + ib), ib], axis=-2)
         item_radius = np.concatenate([ir, ir, ir])
-        di = nearest_capsule_distance(item_points, self.head) - item_radius
+        # Only sinking in counts (di < -5 mm): farther points read +inf.
+        di = nearest_capsule_distance_within(item_points, self.head,
+                                             float(item_radius.max())) - item_radius
         sink = np.maximum(-0.005 - di.min(axis=-1), 0.0)
         part_head = (sink**2).mean(axis=1)
         # Two-arm closure: the tools' relative pose stays as it was at frame 0.
