@@ -113,15 +113,13 @@ def ik_figures(put) -> None:
     """
     import mink
 
-    from doffsim.ik import ArmIK, _collision_pairs, clear_solve_cache
+    from doffsim.ik import JOINT_SPEEDS, ArmIK, _collision_pairs, clear_solve_cache
     from doffsim.robot import names
 
     tools = {"left": "gripper", "right": "gripper"}
     ik, stock = ArmIK(tools), ArmIK(tools)
-    speeds = {j: (1.5 if j.split("_")[1][0] in "se" else 4.0)
-              for arm in names.ARMS for j in names.arm_joints(arm)}
     stock._limits = [
-        mink.ConfigurationLimit(stock.model), mink.VelocityLimit(stock.model, speeds),
+        mink.ConfigurationLimit(stock.model), mink.VelocityLimit(stock.model, JOINT_SPEEDS),
         mink.CollisionAvoidanceLimit(stock.model, _collision_pairs(stock.model),
                                      minimum_distance_from_collisions=0.01,
                                      collision_detection_distance=0.05)]

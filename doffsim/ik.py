@@ -16,8 +16,9 @@ Build (``ArmIK``) and solve (``ArmIK.solve``) are separate.
 
 from __future__ import annotations
 
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import NamedTuple
 
 import mink
@@ -38,8 +39,12 @@ IK_DT = 0.01  # [s] integration step; only the limits see it
 IK_DAMPING = 1e-3
 #: Cost of the two tools' relative pose against the lead tool's pose (solve_pair).
 PAIR_COST = 100.0
+#: Baxter's joint speed limits [rad/s] (URDF: 1.5 shoulder and elbow, 4 wrist).
+JOINT_SPEEDS = MappingProxyType({
+    j: (1.5 if j.split("_")[1][0] in "se" else 4.0) for arm in names.ARMS
+    for j in names.arm_joints(arm)})
 #: A solve gives up once its error (position [m] + STALL_ROTATION_WEIGHT ×
-#: rotation [rad], summed over the tasks it checks) fell by less than
+#: rotation [rad]) fell by less than
 #: STALL_PROGRESS of itself over the last STALL_WINDOW iterations: an arm
 #: held at a joint limit or collision bound short of an unreachable target.
 #: Over the goggles, face shield and hood transfer builds (22613 converged
@@ -75,17 +80,18 @@ _SOLVES: OrderedDict[tuple, IkResult] = OrderedDict()
 
 
 class Stall:
-    """Call with each IK iteration's error; True once it stalls (:data:`STALL_WINDOW`)."""
+    """Call with each IK iteration's errors; True once it stalls (:data:`STALL_WINDOW`)."""
 
     def __init__(self) -> None:
-        self._errors: list[float] = []
+        self._errors: deque[float] = deque(maxlen=STALL_WINDOW + 1)
 
-    def __call__(self, error: float) -> bool:
-        """Records this iteration's error; True if it stalled over the window."""
+    def __call__(self, position: float, rotation: float) -> bool:
+        """Records this iteration's position [m] and rotation [rad] errors; True if stalled."""
+        error = float(position) + STALL_ROTATION_WEIGHT * float(rotation)
         self._errors.append(error)
         if len(self._errors) <= STALL_WINDOW:
             return False
-        before = self._errors[-1 - STALL_WINDOW]
+        before = self._errors[0]
         return before - error < STALL_PROGRESS * before
 
 
@@ -143,14 +149,7 @@ class ArmIK:
             # shoulder and elbow, 4 rad/s wrist) that keep each step small, so
             # the linearised collision limit cannot tunnel through the torso
             # (STACK_NOTES.md): mink's ConfigurationLimit and VelocityLimit.
-            JointBoxLimit(
-                self.model,
-                {
-                    j: (1.5 if j.split("_")[1][0] in "se" else 4.0)
-                    for arm in names.ARMS
-                    for j in names.arm_joints(arm)
-                },
-            ),
+            JointBoxLimit(self.model, JOINT_SPEEDS),
             NearCollisionLimit(
                 self.model,
                 _collision_pairs(self.model),
@@ -221,7 +220,7 @@ class ArmIK:
                     rot_err,
                     iteration - 1,
                 )
-            if stall(pos_err + STALL_ROTATION_WEIGHT * rot_err):
+            if stall(pos_err, rot_err):
                 return IkResult(self.configuration.q[self._qpos[arm]].copy(), False, pos_err,
                                 rot_err, iteration - 1)
             velocity = mink.solve_ik(

@@ -7,7 +7,7 @@ a row constrains nothing, but the QP solver still carries it: with Baxter's
 arms it made one IK iteration 1.6 times as slow as without collision limits
 (``benchmarks/run.py``, ``ik_iterations_per_second``). :class:`NearCollisionLimit`
 returns the same constraint without those rows, and culls the far pairs by
-their bounding spheres with one gather per side.
+their bounding spheres (:class:`doffsim.broadphase.SpherePairs`).
 
 The rows it keeps are mink's own (``compute_contact_normal_jacobian``, the
 same bound and sign), so the feasible set of every QP is unchanged.
@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 from mink.limits.collision_avoidance_limit import compute_contact_normal_jacobian
 
+from doffsim.broadphase import SpherePairs
 from doffsim.errors import InvalidValueError
 
 _BOX_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
@@ -38,19 +39,7 @@ class NearCollisionLimit(mink.CollisionAvoidanceLimit):
 
     def __init__(self, model: mujoco.MjModel, *args, **kwargs) -> None:
         super().__init__(model, *args, **kwargs)
-        pairs = np.array(self.geom_id_pairs, dtype=np.int64).reshape(-1, 2)
-        self._g1, self._g2 = pairs[:, 0].copy(), pairs[:, 1].copy()
-        rbound = model.geom_rbound
-        # A geom without a bounding sphere (a plane, a height field) is never culled.
-        self._always = (rbound[self._g1] <= 0.0) | (rbound[self._g2] <= 0.0)
-        reach = rbound[self._g1] + rbound[self._g2] + self.collision_detection_distance
-        self._reach_sq = np.where(self._always, np.inf, reach * reach)
-
-    def near_pairs(self, data: mujoco.MjData) -> np.ndarray:
-        """Indices into ``geom_id_pairs`` whose bounding spheres are within detection range."""
-        x = data.geom_xpos
-        d = np.take(x, self._g1, axis=0) - np.take(x, self._g2, axis=0)
-        return np.flatnonzero(np.einsum("ij,ij->i", d, d) <= self._reach_sq)
+        self._pairs = SpherePairs(model, self.geom_id_pairs, self.collision_detection_distance)
 
     def compute_qp_inequalities(self, configuration: mink.Configuration,
                                 dt: float) -> mink.Constraint:
@@ -58,8 +47,9 @@ class NearCollisionLimit(mink.CollisionAvoidanceLimit):
         model, data = self.model, configuration.data
         distmax = self.collision_detection_distance
         rows, bounds = [], []
-        for idx in self.near_pairs(data):
-            g1, g2 = int(self._g1[idx]), int(self._g2[idx])
+        pairs = self._pairs
+        for idx in pairs.near(data):
+            g1, g2 = int(pairs.geom1[idx]), int(pairs.geom2[idx])
             dist = mujoco.mj_geomDistance(model, data, g1, g2, distmax, self._fromto)
             if abs(dist - distmax) < 1e-12:  # farther than distmax (mink's test)
                 continue

@@ -19,6 +19,7 @@ from types import MappingProxyType
 import mujoco
 import numpy as np
 
+from doffsim.broadphase import SpherePairs
 from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX, SceneHandle
 
 #: ISO/TS 15066:2016 Table A.2, maximum permissible quasi-static contact force
@@ -112,15 +113,9 @@ class SafetyMonitor:
                              if self._robot[model.geom_bodyid[g]] and model.geom_group[g] == 3]
         self._human_geoms = [g for g in range(model.ngeom)
                              if self._human[model.geom_bodyid[g]] and model.geom_group[g] == 3]
-        self._pairs = self._nearby_pairs()
-        # Bounding spheres cull the pairs that cannot be within the search
-        # radius (most of them, most of the time) before mj_geomDistance.
-        pairs = np.array(self._pairs, dtype=np.int64).reshape(-1, 2)
-        self._pair_robot, self._pair_human = pairs[:, 0].copy(), pairs[:, 1].copy()
-        rbound = model.geom_rbound
-        reach = rbound[self._pair_robot] + rbound[self._pair_human] + _SEARCH
-        unbounded = (rbound[self._pair_robot] <= 0.0) | (rbound[self._pair_human] <= 0.0)
-        self._pair_reach_sq = np.where(unbounded, np.inf, reach * reach)
+        # Robot-person pairs; bounding spheres cull those that cannot be within
+        # the search radius (most of them, most of the time) before mj_geomDistance.
+        self._pairs = SpherePairs(model, self._nearby_pairs(), _SEARCH)
         # The same body masks per geom, for the contact arrays.
         self._human_geom = self._human[model.geom_bodyid]
         self._elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -223,10 +218,9 @@ class SafetyMonitor:
                         self.force[region] = max(self.force[region], force)
         if not distances:
             return
-        x = data.geom_xpos
-        d = np.take(x, self._pair_robot, axis=0) - np.take(x, self._pair_human, axis=0)
-        for k in np.flatnonzero(np.einsum("ij,ij->i", d, d) < self._pair_reach_sq):
-            r, h = self._pairs[k]
+        pairs = self._pairs
+        for k in pairs.near(data):
+            r, h = int(pairs.geom1[k]), int(pairs.geom2[k])
             distance = mujoco.mj_geomDistance(model, data, r, h, _SEARCH, self._fromto)
             if distance < _SEARCH:
                 region = self.region(data, h, self._fromto[3:])

@@ -6,7 +6,14 @@ import pytest
 
 from doffsim import ik as ik_module  # the solve memo
 from doffsim.errors import DoffsimError
-from doffsim.ik import IK_DT, STALL_WINDOW, ArmIK, _collision_pairs, clear_solve_cache
+from doffsim.ik import (
+    IK_DT,
+    JOINT_SPEEDS,
+    STALL_WINDOW,
+    ArmIK,
+    _collision_pairs,
+    clear_solve_cache,
+)
 from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
 from doffsim.robot import names
 
@@ -103,10 +110,8 @@ def _box(constraint, nv):
 
 
 def test_joint_box_limit_is_minks_two_joint_limits(ik):
-    speeds = {j: (1.5 if j.split("_")[1][0] in "se" else 4.0)
-              for arm in names.ARMS for j in names.arm_joints(arm)}
-    box = JointBoxLimit(ik.model, speeds)
-    mink_limits = [mink.ConfigurationLimit(ik.model), mink.VelocityLimit(ik.model, speeds)]
+    box = JointBoxLimit(ik.model, JOINT_SPEEDS)
+    mink_limits = [mink.ConfigurationLimit(ik.model), mink.VelocityLimit(ik.model, JOINT_SPEEDS)]
     configuration = mink.Configuration(ik.model)
     rng = np.random.default_rng(7)
     lo, hi = ik.model.jnt_range[:, 0], ik.model.jnt_range[:, 1]

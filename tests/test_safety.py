@@ -31,6 +31,24 @@ def _tool_at(model, handle, data, point, approach):
     return result
 
 
+def _tool_in_chest(model, handle, depth):
+    """A fresh state with the right tool ``depth`` [m] inside the front of the torso.
+
+    The torso's middle (widest) capsule; its front faces the robot (-x).
+    """
+    data = mujoco.MjData(model)
+    handle.reset(model, data)
+    mujoco.mj_kinematics(model, data)
+    torso = handle.human.bodies["torso"]
+    capsules = [g for g in range(model.ngeom) if model.geom_bodyid[g] == torso
+                and model.geom_group[g] == 3
+                and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE]
+    middle = max(capsules, key=lambda g: model.geom_size[g][0])
+    chest = data.geom_xpos[middle] - np.array([model.geom_size[middle][0] - depth, 0.0, 0.0])
+    _tool_at(model, handle, data, chest, approach=[1.0, 0.0, 0.0])
+    return data
+
+
 def test_regions_cover_the_standard():
     assert set(REGIONS) == set(ISO_TS_15066_LIMITS)
     assert ISO_TS_15066_LIMITS["face"] == 65.0  # STACK_NOTES.md, ISO/TS 15066 Table A.2
@@ -50,17 +68,7 @@ def test_no_contact_no_force_and_clearances_measured(scene):
 
 def test_tool_pushed_into_the_chest_is_a_chest_force(scene):
     model, handle = scene
-    data = mujoco.MjData(model)
-    handle.reset(model, data)
-    torso = handle.human.bodies["torso"]
-    mujoco.mj_kinematics(model, data)
-    # 2 cm inside the front of the torso's middle capsule (its front faces the robot, -x).
-    capsules = [g for g in range(model.ngeom) if model.geom_bodyid[g] == torso
-                and model.geom_group[g] == 3
-                and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE]
-    middle = max(capsules, key=lambda g: model.geom_size[g][0])
-    chest = data.geom_xpos[middle] - np.array([model.geom_size[middle][0] - 0.02, 0.0, 0.0])
-    _tool_at(model, handle, data, chest, approach=[1.0, 0.0, 0.0])
+    data = _tool_in_chest(model, handle, depth=0.02)
     monitor = SafetyMonitor(model, handle)
     monitor.update(data)
     report = monitor.report()
@@ -99,16 +107,7 @@ def test_forces_and_clearances_match_a_pair_by_pair_reading(scene):
     watched pair (no cull), to 1e-9 N and 1e-12 m.
     """
     model, handle = scene
-    data = mujoco.MjData(model)
-    handle.reset(model, data)
-    mujoco.mj_kinematics(model, data)
-    torso = handle.human.bodies["torso"]
-    capsules = [g for g in range(model.ngeom) if model.geom_bodyid[g] == torso
-                and model.geom_group[g] == 3
-                and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE]
-    middle = max(capsules, key=lambda g: model.geom_size[g][0])
-    chest = data.geom_xpos[middle] - np.array([model.geom_size[middle][0] - 0.015, 0.0, 0.0])
-    _tool_at(model, handle, data, chest, approach=[1.0, 0.0, 0.0])
+    data = _tool_in_chest(model, handle, depth=0.015)
     mujoco.mj_step(model, data)  # contact forces need a solved step
     monitor = SafetyMonitor(model, handle)
     monitor.update(data)
@@ -127,6 +126,7 @@ def test_forces_and_clearances_match_a_pair_by_pair_reading(scene):
     assert monitor.step_force == pytest.approx(expected_peak, abs=1e-9)
     assert max(monitor.report().peak_force.values()) == pytest.approx(expected_peak, abs=1e-9)
     fromto = np.zeros(6)
-    closest = min(mujoco.mj_geomDistance(model, data, r, h, 0.5, fromto)
-                  for r, h in monitor._pairs)
+    pairs = monitor._pairs
+    closest = min(mujoco.mj_geomDistance(model, data, int(r), int(h), 0.5, fromto)
+                  for r, h in zip(pairs.geom1, pairs.geom2, strict=True))
     assert min(monitor.report().min_clearance.values()) == pytest.approx(closest, abs=1e-12)

@@ -64,7 +64,7 @@ from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX, descends
 from doffsim.human import names as human_names
 from doffsim.human.model import build_human
 from doffsim.human_ik import ARM_SPEED, SPINE_SPEED
-from doffsim.ik import STALL_ROTATION_WEIGHT, ArmIK, Stall
+from doffsim.ik import JOINT_SPEEDS, ArmIK, Stall
 from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D, HANDS_TO_FACE_RATE_HZ
 from doffsim.optimize import OffsetSpline, OptimizationResult, build_problem, solve_cem
@@ -503,9 +503,7 @@ class _CarryIK:
             if arm == "left":
                 pairs.append((geoms(links), geoms(subtree(f"{other}_upper_elbow"))))
         self.limits = [
-            JointBoxLimit(model, {j: (1.5 if j.split("_")[1][0] in "se" else 4.0)
-                                  for arm in robot_names.ARMS
-                                  for j in robot_names.arm_joints(arm)}),
+            JointBoxLimit(model, JOINT_SPEEDS),
             NearCollisionLimit(model, pairs, minimum_distance_from_collisions=SELF_CLEARANCE,
                                collision_detection_distance=0.05),
         ]
@@ -527,7 +525,7 @@ class _CarryIK:
             position, rotation = np.linalg.norm(error[:3]), np.linalg.norm(error[3:])
             if position < IK_POSITION_TOLERANCE and rotation < IK_ROTATION_TOLERANCE:
                 break
-            if stall(float(position + STALL_ROTATION_WEIGHT * rotation)):
+            if stall(position, rotation):
                 break
             velocity = mink.solve_ik(self.configuration, [task, self.posture], CARRY_IK_DT,
                                      "daqp", damping=IK_DAMPING, limits=self.limits)

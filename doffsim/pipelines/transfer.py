@@ -40,7 +40,7 @@ from doffsim import geometry
 from doffsim.demo.types import Demonstration, GraspEvent
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX
-from doffsim.ik import ArmIK
+from doffsim.ik import JOINT_SPEEDS, ArmIK
 from doffsim.metrics.legibility import legibility
 from doffsim.optimize import (
     OffsetSpline,
@@ -530,8 +530,8 @@ def drop_pose(T_world_tool: np.ndarray) -> np.ndarray:
     return T
 
 
-#: Baxter's joint speed limits [rad/s] (URDF: shoulder and elbow 1.5, wrist 4).
-JOINT_SPEED_LIMITS = np.array([1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])
+#: Baxter's joint speed limits [rad/s] per arm joint, s0 ... w2 (doffsim.ik.JOINT_SPEEDS).
+JOINT_SPEED_LIMITS = np.array([JOINT_SPEEDS[j] for j in robot_names.arm_joints("left")])
 
 
 def _joint_speed_ratio(q: np.ndarray, dt: float) -> float:
