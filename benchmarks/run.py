@@ -9,8 +9,10 @@ targets for 2 cores in brackets):
     stance_search_speedup     brute-force exact IK time ÷ doffsim's map-pruned search, full
                               default grid, 60-waypoint goggles transfer [≥ 50]
     stance_search_agreement   fraction of stances with the same status [≥ 0.99]
-    plan_seconds_median       demonstration → chosen plan (``doffsim plan`` defaults), median
-                              over the items with a script [≤ 5 s]
+    plan_seconds_median       demonstration → chosen plan (``doffsim plan`` defaults: the
+                              variants in parallel processes), median over the items with a
+                              script [≤ 5 s]; plan_workers_speedup_<first item>: against
+                              one process, side by side
     study_seconds             default study, 10 subjects × 5 items, no recording [≤ 180 s]
                               (``--study``)
     study_scaling_10_to_40    the same with 40 subjects ÷ 10 subjects [≤ 4.4] (``--scaling``)
@@ -19,7 +21,7 @@ targets for 2 cores in brackets):
     ik_iterations_per_second  mink + daqp, one arm and two arms (reference), and
                               ik_limits_speedup: against mink's stock limits, same process
 
-    python benchmarks/run.py [--study] [--scaling] [--skip-stance-search]
+    python benchmarks/run.py [--study] [--scaling] [--keep-studies DIR] [--skip-stance-search]
 
 Figures not measured in a run keep their last value in results.json.
 """
@@ -229,19 +231,34 @@ def plan_figures(put) -> None:
     from doffsim.demo.generate import generate_demonstration
     from doffsim.demo.scripts import SCRIPTS
     from doffsim.demo.subjects import subject_from_name
-    from doffsim.planner import PlannerSettings, plan_demonstration
+    from doffsim.ik import clear_solve_cache
+    from doffsim.planner import PlannerSettings, default_workers, plan_demonstration
 
+    workers = default_workers()
+    put("plan_workers", workers)
     seconds = {}
     for task in SCRIPTS:
         demo = generate_demonstration(task, subject_from_name(SUBJECT))
+        clear_solve_cache()
         seconds[task] = _timed(lambda demo=demo: plan_demonstration(
-            demo, PlannerSettings(nthread=THREADS), show=lambda _: None))
+            demo, PlannerSettings(workers=workers), show=lambda _: None))
         put(f"plan_seconds_{task}", seconds[task])
+        if task == SCRIPTS[0]:  # the variants one after the other, side by side
+            clear_solve_cache()
+            serial = _timed(lambda demo=demo: plan_demonstration(
+                demo, PlannerSettings(nthread=THREADS), show=lambda _: None))
+            put(f"plan_seconds_{task}_one_process", serial)
+            put(f"plan_workers_speedup_{task}", serial / seconds[task])
     put("plan_seconds_median", statistics.median(seconds.values()))
 
 
-def _study_seconds(subjects: int) -> float:
+def _study_seconds(subjects: int, keep: str | None = None) -> float:
     config = doffsim.StudyConfig(subjects=subjects, record=False)
+    if keep is not None:  # a fresh folder whose results stay for inspection
+        out = Path(keep) / f"study_{subjects}_subjects"
+        if out.exists():
+            raise SystemExit(f"{out} exists: --keep-studies wants a folder without it")
+        return _timed(lambda: doffsim.run_study(config, out, jobs=os.cpu_count() or 1))
     with tempfile.TemporaryDirectory() as out:
         return _timed(lambda: doffsim.run_study(config, out, jobs=os.cpu_count() or 1))
 
@@ -252,6 +269,8 @@ def main() -> None:
     parser.add_argument("--study", action="store_true", help="time the default study (minutes)")
     parser.add_argument("--scaling", action="store_true",
                         help="also time a 40-subject study (implies --study; tens of minutes)")
+    parser.add_argument("--keep-studies", default=None, metavar="DIR",
+                        help="write the timed studies' results under DIR (kept)")
     parser.add_argument("--skip-stance-search", action="store_true",
                         help="leave out the brute-force stance search (minutes)")
     args = parser.parse_args()
@@ -269,10 +288,12 @@ def main() -> None:
     if not args.skip_stance_search:
         stance_search.figures(show=put)
     if args.study or args.scaling:
-        ten = _study_seconds(10)
+        ten = _study_seconds(10, args.keep_studies)
         put("study_seconds", ten)
         if args.scaling:
-            put("study_scaling_10_to_40", _study_seconds(40) / ten)
+            forty = _study_seconds(40, args.keep_studies)
+            put("study_seconds_40_subjects", forty)
+            put("study_scaling_10_to_40", forty / ten)
     tmp = RESULTS.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(results, indent=2, default=str) + "\n")
     tmp.replace(RESULTS)

@@ -123,11 +123,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _settings(args: argparse.Namespace):
-    from doffsim.planner import PlannerSettings
+    from doffsim.planner import PlannerSettings, default_workers
 
     variants = tuple(v.strip() for v in args.variants.split(",") if v.strip())
+    workers = default_workers(variants) if args.workers is None else args.workers
     return PlannerSettings(variants=variants, population=args.population,
-                           iterations=args.iterations, seed=args.seed)
+                           iterations=args.iterations, seed=args.seed, workers=workers)
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
@@ -324,6 +325,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--population", type=int, default=32, help="CEM candidates per iteration")
     plan.add_argument("--iterations", type=int, default=10, help="CEM iterations")
     plan.add_argument("--seed", type=int, default=0, help="optimiser seed (default 0)")
+    plan.add_argument("--workers", type=int, default=None,
+                      help="processes planning the variants side by side (default: one per "
+                           "variant, at most one per CPU; same results for any number)")
     plan.add_argument("--plot", action="store_true",
                       help="also write the stance grid map and the cost history (PNG)")
     plan.set_defaults(run=_cmd_plan)

@@ -25,6 +25,7 @@ from doffsim.human import names
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.model import build_human
 from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
+from doffsim.ik_qp import solve_ik_velocity
 
 POSITION_TOLERANCE = 0.005  # [m]: a hand within 5 mm of its target has arrived
 IK_DT = 0.02  # [s] integration step (limits see it)
@@ -186,9 +187,8 @@ class HumanIK:
             }
             if all(e < POSITION_TOLERANCE for e in errors.values()) or iteration == max_iterations:
                 break
-            velocity = mink.solve_ik(
-                self.configuration, tasks, IK_DT, "daqp", damping=IK_DAMPING, limits=self._limits
-            )
+            velocity = solve_ik_velocity(self.configuration, tasks, IK_DT, IK_DAMPING,
+                                         self._limits)
             self.configuration.integrate_inplace(velocity, IK_DT)
         converged = all(e < POSITION_TOLERANCE for e in errors.values())
         return HumanIkResult(self.configuration.q.copy(), converged, errors, iteration)

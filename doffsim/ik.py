@@ -28,6 +28,7 @@ import numpy as np
 from doffsim.errors import unknown_name
 from doffsim.handle import descends
 from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
+from doffsim.ik_qp import solve_ik_velocity
 from doffsim.robot import names
 from doffsim.robot.baxter import check_tools, home_configuration, load_baxter_spec
 from doffsim.validation import real_array
@@ -188,10 +189,13 @@ class ArmIK:
             qpos[self._qpos[arm]] = real_array("q_init", q_init, "7 joint angles [rad]")
         # A solve is a function of the model (the tools), the arm, the target,
         # the start and the budget: the same question gets the remembered answer.
-        # Targets are compared to 1e-12 (m, and rotation matrix entries): two
-        # pipelines compose the same grasp pose in different orders.
-        target = (np.round(T, 12) + 0.0).tobytes()  # + 0.0: no -0.0
-        key = (self._key, arm, target, qpos.tobytes(), int(max_iterations))
+        # The target is rounded to 1e-12 (m, and rotation matrix entries) before
+        # it is solved for: two pipelines compose the same grasp pose in
+        # different orders, and a remembered answer must be the one a fresh
+        # solve would give (results cannot depend on what a process solved
+        # before, e.g. when the planner runs its variants in parallel).
+        T = np.round(T, 12) + 0.0  # + 0.0: no -0.0
+        key = (self._key, arm, T.tobytes(), qpos.tobytes(), int(max_iterations))
         if key in _SOLVES:
             _SOLVES.move_to_end(key)
             hit = _SOLVES[key]
@@ -223,9 +227,8 @@ class ArmIK:
             if stall(pos_err, rot_err):
                 return IkResult(self.configuration.q[self._qpos[arm]].copy(), False, pos_err,
                                 rot_err, iteration - 1)
-            velocity = mink.solve_ik(
-                self.configuration, tasks, IK_DT, "daqp", damping=IK_DAMPING, limits=self._limits
-            )
+            velocity = solve_ik_velocity(self.configuration, tasks, IK_DT, IK_DAMPING,
+                                         self._limits)
             self.configuration.integrate_inplace(velocity, IK_DT)
         error = task.compute_error(self.configuration)
         pos_err, rot_err = float(np.linalg.norm(error[:3])), float(np.linalg.norm(error[3:]))
@@ -283,9 +286,8 @@ class ArmIK:
                     and np.linalg.norm(e_lead[3:]) < ROTATION_TOLERANCE
                     and np.linalg.norm(e_pair[:3]) < 0.1 * POSITION_TOLERANCE):
                 break
-            velocity = mink.solve_ik(
-                self.configuration, tasks, IK_DT, "daqp", damping=IK_DAMPING, limits=self._limits
-            )
+            velocity = solve_ik_velocity(self.configuration, tasks, IK_DT, IK_DAMPING,
+                                         self._limits)
             self.configuration.integrate_inplace(velocity, IK_DT)
         e_lead, e_pair = task.compute_error(self.configuration), pair.compute_error(
             self.configuration)

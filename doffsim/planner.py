@@ -12,10 +12,15 @@ reason, never silently dropped.
 
 from __future__ import annotations
 
+import copyreg
+import multiprocessing
+import os
 from collections.abc import Callable, Mapping
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
+from typing import NamedTuple
 
 from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
@@ -25,6 +30,15 @@ from doffsim.pipelines.evaluate import candidate_table, choose_plan, evaluated
 from doffsim.pipelines.execute import execute_plan
 from doffsim.plan import VARIANTS, Plan
 from doffsim.process import process_demonstration
+
+
+def _mapping_proxy(items: dict) -> MappingProxyType:
+    return MappingProxyType(items)
+
+
+# Results hold read-only mappings, which pickle cannot take as they are: as a
+# copy of their items, they can travel back from the variants' processes.
+copyreg.pickle(MappingProxyType, lambda proxy: (_mapping_proxy, (dict(proxy),)))
 
 
 @dataclass(frozen=True)
@@ -45,6 +59,10 @@ class PlannerSettings:
             (``doffsim.pipelines.execute.execute_plan``).
         eps_d: Hands-to-face margin ε_d of the scores [m].
         eps_e: Acceptable effort score ε_e.
+        workers: Processes that plan the variants side by side (1: one after
+            the other in this process). The results are the same bit for bit.
+            The extra processes are spawned: a script that asks for more than
+            one needs the ``if __name__ == "__main__":`` guard.
     """
 
     variants: tuple[str, ...] = VARIANTS
@@ -58,8 +76,11 @@ class PlannerSettings:
     style_noise: bool = False
     eps_d: float = DEFAULT_EPS_D
     eps_e: float = DEFAULT_EPS_E
+    workers: int = 1
 
     def __post_init__(self) -> None:
+        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
+            raise InvalidValueError(f"workers must be an integer >= 1; got {self.workers!r}")
         for variant in self.variants:
             if variant not in VARIANTS:
                 raise unknown_name("plan variant", variant, VARIANTS)
@@ -105,6 +126,58 @@ def _pipeline(variant: str):
     return support.build_support, support.solve_support, support.support_plan
 
 
+def default_workers(variants: tuple[str, ...] = VARIANTS) -> int:
+    """``doffsim plan``'s processes: one per variant, at most one per CPU."""
+    return max(1, min(len(variants), os.cpu_count() or 1))
+
+
+class _VariantResult(NamedTuple):
+    """What planning one variant gave: whatever it got to, and why it stopped short."""
+
+    setup: object = None
+    solution: object = None
+    candidate: Plan | None = None
+    execution: object = None
+    failure: str | None = None
+
+
+def _plan_variant(demo: Demonstration, processed, segment: int, settings: PlannerSettings,
+                  variant: str, nthread: int | None) -> _VariantResult:
+    """Builds, solves, executes and scores one variant of one segment."""
+    build, solve, to_plan = _pipeline(variant)
+    setup = solution = None
+    try:
+        setup = build(demo, processed, grid=settings.grid)
+        solution = solve(setup, seed=settings.seed, population=settings.population,
+                         iterations=settings.iterations, knots=settings.knots,
+                         nthread=nthread, time_budget=settings.time_budget)
+        plan = to_plan(solution, segment=segment)
+        execution = execute_plan(plan, style_noise=settings.style_noise)
+        candidate = evaluated(plan, execution, settings.eps_d, settings.eps_e)
+    except DoffsimError as exc:
+        return _VariantResult(setup, solution, failure=str(exc))
+    return _VariantResult(setup, solution, candidate, execution)
+
+
+def _plan_variants(demo: Demonstration, processed, segment: int,
+                   settings: PlannerSettings) -> list[_VariantResult]:
+    """Every variant, in ``settings.variants`` order; side by side with ``settings.workers``."""
+    variants = settings.variants
+    workers = min(settings.workers, len(variants))
+    if workers == 1:
+        return [_plan_variant(demo, processed, segment, settings, v, settings.nthread)
+                for v in variants]
+    # Rollout threads shared out between the processes (the CPUs, by default).
+    nthread = settings.nthread or max(1, (os.cpu_count() or 1) // workers)
+    # The first variant runs here while the others run in fresh processes
+    # (spawned: a forked copy of a process running rollout threads can hang).
+    with ProcessPoolExecutor(workers - 1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(_plan_variant, demo, processed, segment, settings, v, nthread)
+                   for v in variants[1:]]
+        first = _plan_variant(demo, processed, segment, settings, variants[0], nthread)
+        return [first, *(f.result() for f in futures)]
+
+
 def plan_segment(
     demo: Demonstration,
     processed,
@@ -116,21 +189,17 @@ def plan_segment(
 ) -> SegmentPlans:
     """Plans, executes, scores and chooses the candidates of one processed segment."""
     candidates, executions, failures, setups, solutions = [], [], {}, {}, {}
-    for variant in settings.variants:
-        build, solve, to_plan = _pipeline(variant)
-        try:
-            setup = build(demo, processed, grid=settings.grid)
-            setups[variant] = setup
-            solution = solve(setup, seed=settings.seed, population=settings.population,
-                             iterations=settings.iterations, knots=settings.knots,
-                             nthread=settings.nthread, time_budget=settings.time_budget)
-            solutions[variant] = solution
-            plan = to_plan(solution, segment=segment)
-            execution = execute_plan(plan, style_noise=settings.style_noise)
-            candidates.append(evaluated(plan, execution, settings.eps_d, settings.eps_e))
-            executions.append(execution)
-        except DoffsimError as exc:
-            failures[variant] = str(exc)
+    for variant, result in zip(settings.variants,
+                               _plan_variants(demo, processed, segment, settings), strict=True):
+        if result.setup is not None:
+            setups[variant] = result.setup
+        if result.solution is not None:
+            solutions[variant] = result.solution
+        if result.failure is not None:
+            failures[variant] = result.failure
+        else:
+            candidates.append(result.candidate)
+            executions.append(result.execution)
     chosen = choose_plan(candidates, pick, ask=ask, show=show) if candidates else None
     return SegmentPlans(segment, tuple(candidates), tuple(executions), chosen,
                         MappingProxyType(failures),

@@ -125,12 +125,19 @@ class SafetyMonitor:
         # The regions a contact on each body can fall in: a force below all of
         # their peaks so far changes no report, and needs no region lookup.
         self._candidates = {b: self._possible_regions(b) for b in self._regions}
+        # Per body, the lowest peak among its candidate regions: contacts of a
+        # step at or below it change nothing and are skipped in one comparison.
+        self._floor = np.full(model.nbody, np.inf)
+        # Likewise the highest clearance so far: a distance at or above it changes nothing.
+        self._ceiling = np.full(model.nbody, -np.inf)
         self._chest_z = 0.5 * (handle.subject.trunk_length - handle.subject.pelvis_height)
         self._robot_welds = np.array([eq for (grasper, _), eq in handle.welds.items()
                                       if grasper.startswith("robot/")], dtype=np.int64)
         self._tool_sites = [ids.tool_site for ids in handle.arms.values()]
         self.clearance = dict.fromkeys(REGIONS, _SEARCH)
         self.force = dict.fromkeys(REGIONS, 0.0)
+        self._raise_floor()
+        self._lower_ceiling()
         self.tool_speed = 0.0
         self.step_force = 0.0  # largest contact force of the last update [N]
         self._force6 = np.zeros(6)
@@ -210,26 +217,41 @@ class SafetyMonitor:
                 points = contact.pos[touching]
                 forces = self._contact_forces(data, contact, touching)
                 self.step_force = float(forces.max())
-                for force, geom, point in zip(forces.tolist(), human_geoms.tolist(), points,
-                                              strict=True):
+                # Peaks only rise within the loop, so a contact at or below
+                # its body's floor now would be skipped by the test below.
+                above = np.flatnonzero(forces > self._floor[model.geom_bodyid[human_geoms]])
+                for i in above.tolist():
+                    force, geom = float(forces[i]), int(human_geoms[i])
                     if force > min(self.force[r] for r in
                                    self._candidates[int(model.geom_bodyid[geom])]):
-                        region = self.region(data, geom, point)
-                        self.force[region] = max(self.force[region], force)
+                        region = self.region(data, geom, points[i])
+                        if force > self.force[region]:
+                            self.force[region] = force
+                            self._raise_floor()
         if not distances:
             return
         pairs = self._pairs
         for k in pairs.near(data):
             r, h = int(pairs.geom1[k]), int(pairs.geom2[k])
             distance = mujoco.mj_geomDistance(model, data, r, h, _SEARCH, self._fromto)
-            if distance < _SEARCH:
+            if distance < _SEARCH and distance < self._ceiling[model.geom_bodyid[h]]:
                 region = self.region(data, h, self._fromto[3:])
-                self.clearance[region] = min(self.clearance[region], float(distance))
+                if distance < self.clearance[region]:
+                    self.clearance[region] = float(distance)
+                    self._lower_ceiling()
         head = data.xpos[self._head]
         for site in self._tool_sites:
             if np.linalg.norm(data.site_xpos[site] - head) < NEAR_HEAD:
                 mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, site, self._vel, 0)
                 self.tool_speed = max(self.tool_speed, float(np.linalg.norm(self._vel[3:])))
+
+    def _raise_floor(self) -> None:
+        for body, regions in self._candidates.items():
+            self._floor[body] = min(self.force[r] for r in regions)
+
+    def _lower_ceiling(self) -> None:
+        for body, regions in self._candidates.items():
+            self._ceiling[body] = max(self.clearance[r] for r in regions)
 
     def _contact_forces(self, data: mujoco.MjData, contact, touching: np.ndarray) -> np.ndarray:
         """Norms of the normal and tangential forces [N] of some contacts.

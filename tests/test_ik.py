@@ -1,4 +1,4 @@
-"""Baxter's IK: the compact collision limit, the solve memo, the stall exit."""
+"""Baxter's IK: the compact collision limit, the direct QP step, the solve memo, the stall exit."""
 
 import mink
 import numpy as np
@@ -15,6 +15,7 @@ from doffsim.ik import (
     clear_solve_cache,
 )
 from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
+from doffsim.ik_qp import IkSolveError, solve_ik_velocity
 from doffsim.robot import names
 
 
@@ -67,6 +68,49 @@ def test_near_collision_limit_keeps_exactly_minks_finite_rows(ik):
     assert rows_seen > 0, "no configuration brought a pair within detection range"
 
 
+def test_the_direct_qp_step_is_mink_solve_ik_bit_for_bit(ik):
+    # One arm's task, the two-arm closure and the posture task, with the joint
+    # box and the collision limit: the same velocity as mink.solve_ik (exact).
+    configuration = mink.Configuration(ik.model)
+    checked = 0
+    for k, q in enumerate(_folded_configurations(ik, count=30, seed=5)):
+        configuration.update(q)
+        lead = names.ARMS[k % 2]
+        task, pair, posture = ik._tasks[lead], ik._pairs[lead], ik._posture
+        target = ik.tool_pose(lead, _arm_q(ik, lead) + 0.1)
+        task.set_target(mink.SE3.from_matrix(target))
+        pair.set_target(mink.SE3.from_matrix(np.eye(4)))
+        posture.set_target(ik.home)
+        configuration.update(q)
+        for tasks in ([task, posture], [task, pair, posture]):
+            expected = mink.solve_ik(configuration, tasks, IK_DT, "daqp", damping=1e-3,
+                                     limits=ik._limits)
+            got = solve_ik_velocity(configuration, tasks, IK_DT, 1e-3, ik._limits)
+            np.testing.assert_array_equal(got, expected)
+            checked += 1
+    assert checked == 60
+
+
+def test_the_direct_qp_step_without_limits_and_an_infeasible_one(ik):
+    configuration = mink.Configuration(ik.model)
+    configuration.update(ik.home)
+    task = ik._tasks["right"]
+    task.set_target(mink.SE3.from_matrix(ik.tool_pose("right", _arm_q(ik, "right") + 0.2)))
+    expected = mink.solve_ik(configuration, [task], IK_DT, "daqp", damping=1e-3, limits=[])
+    np.testing.assert_array_equal(solve_ik_velocity(configuration, [task], IK_DT, 1e-3, []),
+                                  expected)
+
+    class Contradiction(mink.Limit):  # dq_0 <= -1 and -dq_0 <= -1: no step satisfies both
+        def compute_qp_inequalities(self, configuration, dt):
+            G = np.zeros((2, configuration.model.nv))
+            G[0, 0], G[1, 0] = 1.0, -1.0
+            return mink.Constraint(G=G, h=np.array([-1.0, -1.0]))
+
+    with pytest.raises(IkSolveError, match="no solution"):
+        solve_ik_velocity(configuration, [task], IK_DT, 1e-3, [Contradiction()])
+    assert issubclass(IkSolveError, DoffsimError)
+
+
 def test_a_repeated_solve_is_remembered_and_copied(ik):
     clear_solve_cache()
     T = ik.tool_pose("right", _arm_q(ik, "right") + 0.2)
@@ -83,6 +127,22 @@ def test_a_repeated_solve_is_remembered_and_copied(ik):
     # Another budget or start is another question.
     ik.solve("right", T, max_iterations=299)
     assert len(ik_module._SOLVES) == 2
+
+
+def test_a_remembered_solve_equals_a_fresh_one_for_targets_equal_to_1e_12(ik):
+    # The memo compares targets to 1e-12; the solve must not see the rest, or
+    # a remembered answer would depend on which of two close targets came first.
+    T = ik.tool_pose("right", _arm_q(ik, "right") + 0.3)
+    nudged = T.copy()
+    nudged[:3, 3] += 3e-14
+    nudged[0, 0] -= 2e-14
+    clear_solve_cache()
+    remembered = (ik.solve("right", T), ik.solve("right", nudged))
+    assert len(ik_module._SOLVES) == 1
+    clear_solve_cache()
+    fresh = ik.solve("right", nudged)
+    np.testing.assert_array_equal(fresh.q, remembered[1].q)
+    np.testing.assert_array_equal(fresh.q, remembered[0].q)
 
 
 def test_an_unreachable_target_stops_once_it_stalls(ik):

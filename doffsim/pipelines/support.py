@@ -66,6 +66,7 @@ from doffsim.human.model import build_human
 from doffsim.human_ik import ARM_SPEED, SPINE_SPEED
 from doffsim.ik import JOINT_SPEEDS, ArmIK, Stall
 from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
+from doffsim.ik_qp import solve_ik_velocity
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D, HANDS_TO_FACE_RATE_HZ
 from doffsim.optimize import OffsetSpline, OptimizationResult, build_problem, solve_cem
 from doffsim.optimize.rollout import RolloutEvaluator
@@ -348,8 +349,8 @@ class _BodyIK:
                 if (np.linalg.norm(error[:3]) < IK_POSITION_TOLERANCE
                         and np.linalg.norm(error[3:]) < IK_ROTATION_TOLERANCE):
                     break
-                velocity = mink.solve_ik(self.configuration, tasks, IK_DT, "daqp",
-                                         damping=IK_DAMPING, limits=self.limits)
+                velocity = solve_ik_velocity(self.configuration, tasks, IK_DT, IK_DAMPING,
+                                             self.limits)
                 self.configuration.integrate_inplace(velocity, IK_DT)
             error = self.body.compute_error(self.configuration)
             worst_p = max(worst_p, float(np.linalg.norm(error[:3])))
@@ -527,8 +528,8 @@ class _CarryIK:
                 break
             if stall(position, rotation):
                 break
-            velocity = mink.solve_ik(self.configuration, [task, self.posture], CARRY_IK_DT,
-                                     "daqp", damping=IK_DAMPING, limits=self.limits)
+            velocity = solve_ik_velocity(self.configuration, [task, self.posture], CARRY_IK_DT,
+                                         IK_DAMPING, self.limits)
             self.configuration.integrate_inplace(velocity, CARRY_IK_DT)
         error = task.compute_error(self.configuration)
         return self.configuration.q[self.qpos[arm]].copy(), float(np.linalg.norm(error[:3]))
