@@ -1,4 +1,5 @@
-"""The coverall's transfer: the zipper the person opened carries into the plan; sleeves stay."""
+"""The coverall's transfer: the zipper the person opened carries into the plan; sleeves stay;
+the two tools keep their closure."""
 
 import mujoco
 import numpy as np
@@ -6,8 +7,11 @@ import pytest
 
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
+from doffsim.ik import ArmIK
+from doffsim.metrics.deviation import closure_residual
+from doffsim.pipelines.evaluate import both_holding_frames
 from doffsim.pipelines.planning_model import CARRIED
-from doffsim.pipelines.transfer import build_transfer
+from doffsim.pipelines.transfer import build_transfer, solve_transfer, transfer_plan
 from doffsim.process import process_demonstration, ties_opened_before
 
 ZIPPER = ("zipper_bottom", "zipper_middle", "zipper_top")
@@ -57,3 +61,20 @@ def test_the_garment_is_let_go_low_in_front_of_the_robot_not_over_the_head(setup
     middle = np.mean([data.site_xpos[planning.tool_sites[a]] for a in setup.arms], axis=0)
     assert middle[2] < 1.3  # [m]
     assert middle[0] < setup.stance.x - 0.25  # [m] toward the robot from the person's feet
+
+
+def test_the_planned_two_arm_closure_holds_to_5_mm_and_0_05_rad(setup):
+    # Issue 6: while both tools hold the yoke, their relative pose stays
+    # within 5 mm and 0.05 rad of where it was at the second grasp (the plan's
+    # kinematics; what the servos do under load is the execution's business).
+    solution = solve_transfer(setup, seed=0, population=4, iterations=1, nthread=1)
+    plan = transfer_plan(solution, segment=0)
+    start, end = both_holding_frames(plan)
+    assert end - start > 100  # frames: the lift and the carry, not a blip
+    ik = ArmIK(dict(plan.tools))
+    q = plan.robot_qpos[start : end + 1]
+    T_left = np.array([ik.tool_pose("left", row[:7]) for row in q])
+    T_right = np.array([ik.tool_pose("right", row[7:]) for row in q])
+    residual = closure_residual(T_left, T_right)
+    assert residual.translation.max() < 5e-3  # [m]
+    assert residual.rotation.max() < 0.05  # [rad]

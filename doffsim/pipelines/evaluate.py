@@ -90,7 +90,7 @@ def execution_checks(execution: Execution) -> dict[str, float]:
 def executed_closure(execution: Execution) -> tuple[float, float]:
     """Largest change of the two tools' relative pose while both hold the item [m, rad]."""
     plan, model, handle = execution.plan, execution.model, execution.handle
-    held = _both_holding(plan)
+    held = both_holding_frames(plan)
     if held is None:
         return 0.0, 0.0
     start, end = held
@@ -111,8 +111,8 @@ def executed_closure(execution: Execution) -> tuple[float, float]:
     return position, rotation
 
 
-def _both_holding(plan: Plan) -> tuple[int, int] | None:
-    """Frames from the last robot grasp to the first robot release."""
+def both_holding_frames(plan: Plan) -> tuple[int, int] | None:
+    """Plan frames ``(start, end)`` from the last robot grasp to the first release, or None."""
     grasps = [e.time for e in plan.events if e.grasper.startswith("robot/") and e.action == "grasp"]
     releases = [e.time for e in plan.events
                 if e.grasper.startswith("robot/") and e.action == "release"]
