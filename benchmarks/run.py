@@ -19,7 +19,9 @@ targets for 2 cores in brackets):
     optimizer_vs_slsqp        doffsim's CEM time to reach the cost SLSQP reaches on the same
                               transfer problem ÷ SLSQP's time [≤ 0.2]
     ik_iterations_per_second  mink + daqp, one arm and two arms (reference), and
-                              ik_limits_speedup: against mink's stock limits, same process
+                              ik_speedup_vs_mink: against mink's stock limits and
+                              mink.solve_ik, same process (ik_limits_speedup,
+                              ik_qp_step_speedup: each change alone)
 
     python benchmarks/run.py [--study] [--scaling] [--keep-studies DIR] [--skip-stance-search]
 
@@ -109,13 +111,18 @@ def scene_figures(put) -> None:
 def ik_figures(put) -> None:
     """mink + daqp iterations per second, one arm and the paired two-arm solve.
 
-    Baseline side by side: the same solves with mink's stock limits
-    (ConfigurationLimit, VelocityLimit, CollisionAvoidanceLimit) in place of
-    ``doffsim.ik_limits`` (the same QP feasible set with fewer rows).
+    Baselines side by side: the same solves stepped by ``mink.solve_ik``
+    instead of ``doffsim.ik_qp`` (``ik_qp_step_speedup``), and, in addition,
+    with mink's stock limits (ConfigurationLimit, VelocityLimit,
+    CollisionAvoidanceLimit) in place of ``doffsim.ik_limits`` (the same QP
+    feasible set with fewer rows; ``ik_limits_speedup``); both changes
+    together: ``ik_speedup_vs_mink``.
     """
     import mink
 
+    from doffsim import ik as ik_module
     from doffsim.ik import JOINT_SPEEDS, ArmIK, _collision_pairs, clear_solve_cache
+    from doffsim.ik_qp import solve_ik_velocity
     from doffsim.robot import names
 
     tools = {"left": "gripper", "right": "gripper"}
@@ -131,24 +138,38 @@ def ik_figures(put) -> None:
     q_far = q0["right"] + np.array([-1.2, 0.6, 0.0, -0.8, 0.0, 0.0, 0.0])
     far = ik.tool_pose("right", q_far)
     iterations = 60
-    rates = {}
-    for name, solver in (("doffsim", ik), ("mink", stock)):
-        def one(solver=solver) -> None:
-            clear_solve_cache()  # time the iterations, not the memo
-            result = solver.solve("right", far, max_iterations=iterations)
-            assert result.iterations == iterations and not result.converged
-        rates[name] = iterations / _best_of(one)
-    put("ik_iterations_per_second_one_arm", rates["doffsim"])
-    put("ik_iterations_per_second_one_arm_mink_limits", rates["mink"])
-    put("ik_limits_speedup_one_arm", rates["doffsim"] / rates["mink"])
     apart = ik.tool_pose("right", q0["right"])
     T_lead_other = np.linalg.inv(apart) @ ik.tool_pose("left", q0["left"])
-    pair = {name: iterations / _best_of(
-        lambda solver=solver: solver.solve_pair("right", far, T_lead_other, q0, iterations))
-        for name, solver in (("doffsim", ik), ("mink", stock))}
-    put("ik_iterations_per_second_two_arms", pair["doffsim"])
-    put("ik_iterations_per_second_two_arms_mink_limits", pair["mink"])
-    put("ik_limits_speedup_two_arms", pair["doffsim"] / pair["mink"])
+
+    def mink_step(configuration, tasks, dt, damping, limits):
+        return mink.solve_ik(configuration, tasks, dt, "daqp", damping=damping, limits=limits)
+
+    # doffsim: its limits and its QP step; mink_qp: its limits, mink.solve_ik;
+    # mink: mink's stock limits and mink.solve_ik.
+    setups = {"doffsim": (ik, solve_ik_velocity), "mink_qp": (ik, mink_step),
+              "mink": (stock, mink_step)}
+    one, two = {}, {}
+    try:
+        for name, (solver, step) in setups.items():
+            ik_module.solve_ik_velocity = step
+
+            def single(solver=solver) -> None:
+                clear_solve_cache()  # time the iterations, not the memo
+                result = solver.solve("right", far, max_iterations=iterations)
+                assert result.iterations == iterations and not result.converged
+
+            one[name] = iterations / _best_of(single)
+            two[name] = iterations / _best_of(
+                lambda solver=solver: solver.solve_pair("right", far, T_lead_other, q0,
+                                                        iterations))
+    finally:
+        ik_module.solve_ik_velocity = solve_ik_velocity
+    for arms, rates in (("one_arm", one), ("two_arms", two)):
+        put(f"ik_iterations_per_second_{arms}", rates["doffsim"])
+        put(f"ik_iterations_per_second_{arms}_mink_limits", rates["mink"])
+        put(f"ik_limits_speedup_{arms}", rates["mink_qp"] / rates["mink"])
+        put(f"ik_qp_step_speedup_{arms}", rates["doffsim"] / rates["mink_qp"])
+        put(f"ik_speedup_vs_mink_{arms}", rates["doffsim"] / rates["mink"])
 
 
 def _transfer_setup():

@@ -4,8 +4,8 @@
 builds its QP from the tasks' weighted residuals and the limits' inequality
 rows, wraps it in a ``qpsolvers.Problem`` and lets qpsolvers unpack it for
 DAQP. On Baxter's arms that wrapping (and a joint-limit check that only
-logs at debug level) took about 40 % of an iteration
-(``benchmarks/run.py``, ``ik_solve_step_speedup``). :func:`solve_ik_velocity`
+logs at debug level) took about 15 % of an iteration
+(``benchmarks/run.py``: ``ik_qp_step_speedup`` 1.16-1.19). :func:`solve_ik_velocity`
 builds the same matrices in the same order (mink's ``_compute_qp_objective``
 and ``_compute_qp_inequalities``) and passes them to ``daqp.solve`` as
 qpsolvers does, so the velocity is the same bit for bit
