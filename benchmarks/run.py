@@ -258,13 +258,14 @@ def plan_figures(put) -> None:
     workers = default_workers()
     put("plan_workers", workers)
     seconds = {}
+    first = next(iter(SCRIPTS))
     for task in SCRIPTS:
         demo = generate_demonstration(task, subject_from_name(SUBJECT))
         clear_solve_cache()
         seconds[task] = _timed(lambda demo=demo: plan_demonstration(
             demo, PlannerSettings(workers=workers), show=lambda _: None))
         put(f"plan_seconds_{task}", seconds[task])
-        if task == SCRIPTS[0]:  # the variants one after the other, side by side
+        if task == first:  # the variants one after the other, side by side
             clear_solve_cache()
             serial = _timed(lambda demo=demo: plan_demonstration(
                 demo, PlannerSettings(nthread=THREADS), show=lambda _: None))
