@@ -25,7 +25,8 @@ targets for 2 cores in brackets):
 
     python benchmarks/run.py [--study] [--scaling] [--keep-studies DIR] [--skip-stance-search]
 
-Figures not measured in a run keep their last value in results.json.
+Figures not measured in a run keep their last value in results.json; each figure is
+stored as it is measured.
 """
 
 from __future__ import annotations
@@ -299,8 +300,13 @@ def main() -> None:
     results = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
 
     def put(name: str, value) -> None:
+        # Stored as each figure comes (atomically): a run stopped in its
+        # 40-subject study keeps everything measured before it.
         results[name] = value
         show(name, value)
+        tmp = RESULTS.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(results, indent=2, default=str) + "\n")
+        tmp.replace(RESULTS)
 
     put("cpu_count", os.cpu_count())
     scene_figures(put)
@@ -316,9 +322,6 @@ def main() -> None:
             forty = _study_seconds(40, args.keep_studies)
             put("study_seconds_40_subjects", forty)
             put("study_scaling_10_to_40", forty / ten)
-    tmp = RESULTS.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(results, indent=2, default=str) + "\n")
-    tmp.replace(RESULTS)
 
 
 if __name__ == "__main__":
