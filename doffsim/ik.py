@@ -50,10 +50,22 @@ JOINT_SPEEDS = MappingProxyType({
 #: held at a joint limit or collision bound short of an unreachable target.
 #: Over the goggles, face shield and hood transfer builds (22613 converged
 #: solves) no solve that converged would have stopped; the failed ones
-#: stopped 45-50 % sooner. Single-arm solves only (not solve_pair).
+#: stopped 45-50 % sooner. Single-arm solves only (solve_pair: PAIR_STILL_STEP).
 STALL_WINDOW = 30
 STALL_PROGRESS = 0.01
 STALL_ROTATION_WEIGHT = 0.1  # [m/rad]
+#: solve_pair stops once its joints stand still: every joint's step under
+#: PAIR_STILL_STEP for PAIR_STILL_ITERATIONS iterations in a row (a joint or
+#: collision bound, or the closure, holds the lead short of a target out of
+#: reach). The steps keep shrinking then, so the iterations left in the
+#: budget would move no joint by more than PAIR_STILL_STEP each (6e-5 rad at
+#: most for a 60-iteration waypoint). In a coverall placement 520 of 1165
+#: waypoints ran to that budget; the rule cut its iterations from 31975 to
+#: 14962, with the same study tables. Unlike the single-arm stall rule this
+#: looks at the motion, not the error: a pair still sliding along a bound
+#: keeps going.
+PAIR_STILL_STEP = 1e-6  # [rad]
+PAIR_STILL_ITERATIONS = 3
 #: Solves remembered across ArmIK instances (the transfer and support
 #: pipelines search the same stances for the same first grasp pose).
 SOLVE_CACHE_SIZE = 4096
@@ -276,9 +288,11 @@ class ArmIK:
         pair.set_target(mink.SE3.from_matrix(real_array("T_lead_other", T_lead_other, "(4, 4)")))
         self._posture.set_target(qpos)
         tasks = [task, pair, self._posture]
-        # No stall exit here: stopping the pair early where the lead cannot
-        # reach (a removal or placement waypoint) moved the two-arm paths
-        # enough to change which coverall removals succeeded (2 of 10).
+        # No error-progress stall exit here: stopping the pair early where the
+        # lead cannot reach (a removal or placement waypoint) while its joints
+        # still moved changed the two-arm paths enough to change which
+        # coverall removals succeeded (2 of 10). It stops when they stand still.
+        still = 0
         for _ in range(max_iterations):
             e_lead, e_pair = task.compute_error(self.configuration), pair.compute_error(
                 self.configuration)
@@ -289,6 +303,9 @@ class ArmIK:
             velocity = solve_ik_velocity(self.configuration, tasks, IK_DT, IK_DAMPING,
                                          self._limits)
             self.configuration.integrate_inplace(velocity, IK_DT)
+            still = still + 1 if float(np.abs(velocity).max()) * IK_DT < PAIR_STILL_STEP else 0
+            if still >= PAIR_STILL_ITERATIONS:
+                break
         e_lead, e_pair = task.compute_error(self.configuration), pair.compute_error(
             self.configuration)
         q = {arm: self.configuration.q[self._qpos[arm]].copy() for arm in (lead, other)}

@@ -9,6 +9,7 @@ from doffsim.errors import DoffsimError
 from doffsim.ik import (
     IK_DT,
     JOINT_SPEEDS,
+    PAIR_STILL_STEP,
     STALL_WINDOW,
     ArmIK,
     _collision_pairs,
@@ -167,6 +168,31 @@ def _box(constraint, nv):
         else:
             down[i] = min(down[i], h / -row[i])
     return up, down
+
+
+def test_a_pair_stops_once_its_joints_stand_still_and_loses_nothing(ik, monkeypatch):
+    q0 = {arm: _arm_q(ik, arm) for arm in names.ARMS}
+    T_lead_other = np.linalg.inv(ik.tool_pose("right", q0["right"])) @ ik.tool_pose(
+        "left", q0["left"])
+    far = ik.tool_pose("right", q0["right"])
+    far[:3, 3] += (0.3, 0.0, -0.8)  # out of reach: the pair stretches toward it and stops
+    steps = []
+    monkeypatch.setattr(ik_module, "solve_ik_velocity",
+                        lambda *a: steps.append(1) or solve_ik_velocity(*a))
+    q_stop, error, closure = ik.solve_pair("right", far, T_lead_other, q0, max_iterations=1500)
+    stopped_after = len(steps)
+    assert error > 0.1 and closure < 1e-3  # [m]: short of the target, still closed
+    assert stopped_after < 1500
+    # Without the rule the rest of the budget moves no joint by more than
+    # PAIR_STILL_STEP per iteration left (the steps kept shrinking).
+    monkeypatch.setattr(ik_module, "PAIR_STILL_ITERATIONS", 10**9)
+    steps.clear()
+    q_full, _, _ = ik.solve_pair("right", far, T_lead_other, q0, max_iterations=1500)
+    assert len(steps) == 1500
+    bound = (1500 - stopped_after) * PAIR_STILL_STEP  # [rad]
+    for arm in names.ARMS:
+        np.testing.assert_allclose(q_stop[arm], q_full[arm], rtol=0, atol=bound)
+    assert max(np.abs(q_stop[a] - q_full[a]).max() for a in names.ARMS) > 0  # it did stop early
 
 
 def test_joint_box_limit_is_minks_two_joint_limits(ik):
