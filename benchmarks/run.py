@@ -32,6 +32,7 @@ stored as it is measured.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -47,7 +48,7 @@ from mujoco import rollout
 from scipy import optimize as scipy_optimize
 
 import doffsim
-from doffsim.paths import baxter_mjcf_dir
+from doffsim.paths import baxter_mjcf_dir, write_text_atomically
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))  # the sibling benchmark scripts
@@ -277,12 +278,13 @@ def plan_figures(put) -> None:
 
 def _study_seconds(subjects: int, keep: str | None = None) -> float:
     config = doffsim.StudyConfig(subjects=subjects, record=False)
-    if keep is not None:  # a fresh folder whose results stay for inspection
-        out = Path(keep) / f"study_{subjects}_subjects"
-        if out.exists():
-            raise SystemExit(f"{out} exists: --keep-studies wants a folder without it")
-        return _timed(lambda: doffsim.run_study(config, out, jobs=os.cpu_count() or 1))
-    with tempfile.TemporaryDirectory() as out:
+    with contextlib.ExitStack() as stack:
+        if keep is None:
+            out = stack.enter_context(tempfile.TemporaryDirectory())
+        else:  # a fresh folder whose results stay for inspection
+            out = Path(keep) / f"study_{subjects}_subjects"
+            if out.exists():
+                raise SystemExit(f"{out} exists: --keep-studies wants a folder without it")
         return _timed(lambda: doffsim.run_study(config, out, jobs=os.cpu_count() or 1))
 
 
@@ -304,9 +306,7 @@ def main() -> None:
         # 40-subject study keeps everything measured before it.
         results[name] = value
         show(name, value)
-        tmp = RESULTS.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(results, indent=2, default=str) + "\n")
-        tmp.replace(RESULTS)
+        write_text_atomically(RESULTS, json.dumps(results, indent=2, default=str) + "\n")
 
     put("cpu_count", os.cpu_count())
     scene_figures(put)

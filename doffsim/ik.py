@@ -8,7 +8,8 @@ self-collision are hard limits (mink's, with fewer QP rows:
 :mod:`doffsim.ik_limits`). Solving starts from the given configuration, by
 default Baxter's bent ``home`` pose (q = 0 is a straight, singular arm).
 
-A solve gives up early once it stalls (:data:`STALL_WINDOW`), and solves are
+A solve gives up early once it stalls (:data:`STALL_WINDOW`), a two-arm
+solve once its joints stand still (:data:`PAIR_STILL_STEP`), and solves are
 remembered across instances (:func:`clear_solve_cache` forgets them).
 
 Build (``ArmIK``) and solve (``ArmIK.solve``) are separate.

@@ -122,13 +122,12 @@ class SafetyMonitor:
         self._pusher_geom = {held: (self._robot | (self._ppe & held))[model.geom_bodyid]
                              for held in (False, True)}
         self._regions = {b: self._fixed_region(b) for b in human_prefix_bodies}
-        # The regions a contact on each body can fall in: a force below all of
-        # their peaks so far changes no report, and needs no region lookup.
+        # The regions a contact on each body can fall in, and per body the
+        # lowest force peak and the highest clearance among them: a force at
+        # or below the floor, or a distance at or above the ceiling, changes
+        # no report and needs no region lookup.
         self._candidates = {b: self._possible_regions(b) for b in self._regions}
-        # Per body, the lowest peak among its candidate regions: contacts of a
-        # step at or below it change nothing and are skipped in one comparison.
         self._floor = np.full(model.nbody, np.inf)
-        # Likewise the highest clearance so far: a distance at or above it changes nothing.
         self._ceiling = np.full(model.nbody, -np.inf)
         self._chest_z = 0.5 * (handle.subject.trunk_length - handle.subject.pelvis_height)
         self._robot_welds = np.array([eq for (grasper, _), eq in handle.welds.items()
@@ -217,13 +216,12 @@ class SafetyMonitor:
                 points = contact.pos[touching]
                 forces = self._contact_forces(data, contact, touching)
                 self.step_force = float(forces.max())
-                # Peaks only rise within the loop, so a contact at or below
-                # its body's floor now would be skipped by the test below.
-                above = np.flatnonzero(forces > self._floor[model.geom_bodyid[human_geoms]])
-                for i in above.tolist():
+                # Floors only rise within the loop: a contact at or below its
+                # body's floor now stays below it.
+                bodies = model.geom_bodyid[human_geoms]
+                for i in np.flatnonzero(forces > self._floor[bodies]).tolist():
                     force, geom = float(forces[i]), int(human_geoms[i])
-                    if force > min(self.force[r] for r in
-                                   self._candidates[int(model.geom_bodyid[geom])]):
+                    if force > self._floor[bodies[i]]:
                         region = self.region(data, geom, points[i])
                         if force > self.force[region]:
                             self.force[region] = force
