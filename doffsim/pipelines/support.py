@@ -37,12 +37,13 @@ Build (:func:`build_support`) then solve (:func:`solve_support`):
    person's limits and joint acceleration.
 
 The plan (:func:`support_plan`): the robot approaches from home and grasps
-(the person still), the person moves out of the item, the robot lifts it
-straight off the person and carries it to its bin along an SE(3) geodesic
-(as the transfer pipeline does) and lets go, and the person returns to the
-neutral posture. Among the feasible stances of the search the first (best
-first) whose approach and carry keep clear of the person and of the robot
-itself is used (:class:`PathCheck`).
+(the person still), the person moves out of the item, the robot moves it
+straight off the person (further, and up, where the part it holds would
+otherwise pass near them: ``doffsim.pipelines.departure``) and carries it
+to its bin along an SE(3) geodesic (as the transfer pipeline does) and lets
+go, and the person returns to the neutral posture. Among the feasible
+stances of the search the first (best first) whose approach and carry keep
+clear of the person and of the robot itself is used (:class:`PathCheck`).
 """
 
 from __future__ import annotations
@@ -71,7 +72,15 @@ from doffsim.metrics.hands_to_face import DEFAULT_EPS_D, HANDS_TO_FACE_RATE_HZ
 from doffsim.optimize import OffsetSpline, OptimizationResult, build_problem, solve_cem
 from doffsim.optimize.rollout import RolloutEvaluator
 from doffsim.pipelines.approach import PathCheck, approach_trajectory
-from doffsim.pipelines.capsules import nearest_capsule_distance
+from doffsim.pipelines.capsules import body_geoms, nearest_capsule_distance
+from doffsim.pipelines.departure import (
+    AWAY,
+    clear_leg,
+    geom_points,
+    held_item,
+    item_clearance,
+    person_capsules,
+)
 from doffsim.pipelines.planning_model import (
     STEPS_PER_FRAME,
     PlanningModel,
@@ -425,43 +434,9 @@ def _part_points(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> tuple
         np.ndarray, np.ndarray]:
     """Surface points (p, 3) [m, world] and radii (p,) of a body's collision geoms.
 
-    Meshes give their vertices and face centroids (radius 0), spheres their
-    centre (their radius), capsules their ends and centre; the points are
-    thinned to one per :data:`ITEM_VOXEL` cube.
+    See :func:`doffsim.pipelines.departure.geom_points` (one per :data:`ITEM_VOXEL`).
     """
-    points, radii = [], []
-    for g in range(model.ngeom):
-        if model.geom_bodyid[g] != body or model.geom_group[g] != 3:
-            continue
-        R, c = data.geom_xmat[g].reshape(3, 3), data.geom_xpos[g]
-        kind = model.geom_type[g]
-        if kind == mujoco.mjtGeom.mjGEOM_MESH:
-            mesh = int(model.geom_dataid[g])
-            adr, num = int(model.mesh_vertadr[mesh]), int(model.mesh_vertnum[mesh])
-            vert = model.mesh_vert[adr: adr + num]
-            fadr, fnum = int(model.mesh_faceadr[mesh]), int(model.mesh_facenum[mesh])
-            faces = model.mesh_face[fadr: fadr + fnum]
-            local = np.concatenate([vert, vert[faces].mean(axis=1)])
-            points.append(c + local @ R.T)
-            radii.append(np.zeros(len(local)))
-        elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:
-            points.append(c[None])
-            radii.append([model.geom_size[g][0]])
-        elif kind in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
-            half = model.geom_size[g][1] * R[:, 2]
-            points.append(np.array([c - half, c, c + half]))
-            radii.append([model.geom_size[g][0]] * 3)
-        else:  # boxes, ellipsoids: the bounding sphere
-            points.append(c[None])
-            radii.append([model.geom_rbound[g]])
-    points = np.concatenate(points)
-    radii = np.concatenate([np.asarray(r, float) for r in radii])
-    # One point per ITEM_VOXEL cube (the one with the largest radius).
-    order = np.argsort(-radii, kind="stable")
-    _, first = np.unique(np.floor(points[order] / ITEM_VOXEL).astype(np.int64), axis=0,
-                         return_index=True)
-    keep = np.sort(order[first])
-    return points[keep], radii[keep]
+    return geom_points(model, data, body_geoms(model, {body}), ITEM_VOXEL)
 
 
 class _CarryIK:
@@ -619,27 +594,48 @@ class _Robot:
         intrusion = check(approach, self.q_human0, with_item=True)
         placement, carry_error = None, 0.0
         if intrusion == 0.0 or always_carry:
-            placement, carry_error = self._carry(stance, q_hold, q_robot_hold)
+            # The held part keeps clear of the person where they end up.
+            T_world_lead = ik.tool_pose(arms[-1], q_hold[arms[-1]])
+            item = held_item(model, data, body_geoms(model, {body}), T_world_lead)
+            out = mujoco.MjData(model)
+            out.qpos[:] = data.qpos
+            out.qpos[handle.human.qpos] = self.q_human_end
+            mujoco.mj_kinematics(model, out)
+            person = person_capsules(model, out)
+            placement, carry_error = self._carry(
+                stance, q_hold, q_robot_hold, lambda T: item_clearance(item, person, T))
             intrusion = max(intrusion, check(placement, self.q_human_end, with_item=False))
         check.close()
         return _RobotPlan(stance, T_world_part, item_points, q_robot_hold, approach, placement,
                           hold_error, carry_error, intrusion)
 
     def _carry(self, stance: Stance, q_hold: Mapping[str, np.ndarray],
-               q_robot_hold: np.ndarray) -> tuple[np.ndarray, float]:
+               q_robot_hold: np.ndarray, clearance) -> tuple[np.ndarray, float]:
         """The carry (m, 14) [rad] and its drop error [m].
 
         The lead tool first moves straight away from the person (along their
-        forward axis, level), so that the item lifts off the face rather than
-        being dragged across it, then along the SE(3) geodesic to above the
-        bin (as in transfer); the other tool rigidly with it. Slower where
+        forward axis, level, :data:`RETREAT`), so that the item lifts off the
+        face rather than being dragged across it, then along the SE(3)
+        geodesic to above the bin (as in transfer); the other tool rigidly
+        with it. Where the item (``clearance``: lead tool poses -> its
+        distance from the person, ``doffsim.pipelines.departure``) would
+        come near the person on the way, the tool moves further off and up
+        first (:func:`doffsim.pipelines.departure.clear_leg`). Slower where
         IK would move a joint faster than Baxter can (as in transfer).
         """
         ik, arms, dt = self.ik, self.arms, self.dt
         lead = arms[-1]
         T_hold = {arm: ik.tool_pose(arm, q_hold[arm]) for arm in arms}
-        T_off = T_hold[lead].copy()
-        T_off[:3, 3] += RETREAT * stance_to_world(stance)[:3, 0]
+
+        def reachable(T: np.ndarray) -> bool:  # as the carry will be solved
+            leg = geodesic_leg(T_hold[lead], T, dt, minimum=0.0)
+            return _ik_path(self.carry_ik, lead, leg, q_hold[lead])[1] < CARRY_TOLERANCE
+
+        way = clear_leg(T_hold[lead], stance_to_world(stance)[:3, 0],
+                        lambda T: geodesic_leg(T, drop_pose(T), dt),
+                        lambda a, b: geodesic_leg(a, b, dt, minimum=0.0), clearance, reachable,
+                        away=tuple(RETREAT + a for a in AWAY[:-1]))
+        T_off = way.via
         off = geodesic_leg(T_hold[lead], T_off, dt, minimum=0.0)
         leg = np.concatenate([off, geodesic_leg(T_off, drop_pose(T_off), dt)])
         placement = np.repeat(q_robot_hold[None], leg.shape[0], axis=0)

@@ -9,7 +9,8 @@ Build (:func:`build_transfer`) then solve (:func:`solve_transfer`):
 2. Stance: the grid search of eq. 5.10 (``doffsim.stance_search``) places
    the person where the robot's tool(s) can follow it; IK gives the nominal
    joint trajectory. After the removal/placement changepoint (eq. 6.1) the
-   tool carries the item to the robot's bin beside the robot.
+   tool carries the item to the robot's bin beside the robot, the part it
+   holds kept clear of the person (``doffsim.pipelines.departure``).
 3. Shooting optimisation (``doffsim.optimize``): candidates are smooth
    offsets of the part's pose (position and rotation vector, 6 numbers per
    knot), zero at the critical points (§6.0.2), mapped to joint offsets by
@@ -27,7 +28,6 @@ Build (:func:`build_transfer`) then solve (:func:`solve_transfer`):
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -51,7 +51,15 @@ from doffsim.optimize import (
 )
 from doffsim.optimize.rollout import RolloutEvaluator
 from doffsim.pipelines.approach import PathCheck, approach_trajectory, joint_move
-from doffsim.pipelines.capsules import nearest_capsule_distance_within
+from doffsim.pipelines.capsules import body_geoms, nearest_capsule_distance_within
+from doffsim.pipelines.departure import (
+    ITEM_CLEARANCE,
+    clear_leg,
+    held_item,
+    item_clearance,
+    moved_capsules,
+    person_capsules,
+)
 from doffsim.pipelines.planning_model import (
     CARRIED,
     STEPS_PER_FRAME,
@@ -87,8 +95,11 @@ RETREAT = 0.2
 #: Two-arm drops that cannot reach across to the bin fall back toward this
 #: point in front of the robot's centre [m, world] ...
 CENTRE_DROP = (0.65, 0.0, 0.95)
-#: ... at these fractions of the way from the bin (0: over the bin).
+#: ... at the first of these fractions of the way from the bin (0: over the
+#: bin) that both arms reach, moved toward the bin by this many bisections
+#: (1/64 of the way: 1.3 cm).
 DROP_FALLBACKS = (0.0, 0.25, 0.5, 0.75, 1.0)
+DROP_BISECTIONS = 4
 #: Where the pair reaches none of them holding the tools as at the end of
 #: the removal (a coverall lifted over the head), it tilts them down by these
 #: angles about the horizontal across its approach [rad]: a garment let go
@@ -417,8 +428,17 @@ def build_transfer(
             worst = max(worst, err)
     cp = index.size - 1
 
-    # After the changepoint, the placement (_placement): toward the robot's bin.
-    placement_q, err = _placement(ik, arms, {a: removal_q[a][-1] for a in arms}, dt)
+    # After the changepoint, the placement (_placement): toward the robot's bin,
+    # the part the tools hold (rigid in the lead tool's frame) clear of the person.
+    part_id = model0.body(PPE_PREFIX + part).id
+    T_world_part0 = geometry.from_pos_mat(data0.xpos[part_id], data0.xmat[part_id])
+    item = held_item(model0, data0, body_geoms(model0, {part_id}),
+                     T_world_part0 @ T_part_site[arms[-1]])
+    person = moved_capsules(person_capsules(model0, data0),
+                            T_world_stance @ geometry.inverse(stance_to_world(demo.stance)))
+    placement_q, err = _placement(ik, arms, {a: removal_q[a][-1] for a in arms}, dt,
+                                  lambda T: item_clearance(item, person, T),
+                                  T_world_stance[:3, 0])
     worst = max(worst, err)
     q_nominal = np.concatenate(
         [np.concatenate([removal_q[a], placement_q[a]]) for a in arms], axis=1)
@@ -449,7 +469,7 @@ def build_transfer(
         part=part, body=processed.body, times=times, changepoint=cp, fixed=tuple(fixed),
         q_nominal=q_nominal, q_human=q_human, T_body_part_demo=T_body_part_removal,
         T_world_body=T_world_body, part_map=part_map, goals=goals, planning=planning,
-        feasible=worst < IK_TOLERANCE and speed_ratio <= 1.0 and not intrusion
+        feasible=worst < IK_TOLERANCE and speed_ratio <= 1.0 + SPEED_SLACK and not intrusion
         and (search_result is None or bool(search_result.feasible)),
         ik_errors=worst, joint_speed_ratio=speed_ratio, approach_intrusion=intrusion,
         stance_search=search_result,
@@ -458,31 +478,52 @@ def build_transfer(
 
 
 def _placement(ik: ArmIK, arms: tuple[str, ...], q_end: dict[str, np.ndarray],
-               dt: float) -> tuple[dict[str, np.ndarray], float]:
+               dt: float, clearance, forward: np.ndarray) -> tuple[
+                   dict[str, np.ndarray], float]:
     """Joint paths of the placement leg from the removal's end, and their worst IK error [m].
 
-    One arm: the tool along the SE(3) geodesic to :func:`_drop_pose` (above
+    One arm: the tool along the SE(3) geodesic to :func:`drop_pose` (above
     the bin, pointing down). Two arms (a garment at the chest): the tools
     first back away from the person along the lead tool's approach axis (up
-    to :data:`RETREAT`), then the pair translates rigidly (closure) until the
-    midpoint of the tools is above the bin, or, where one arm cannot reach
-    that far across, at the first point both reach on the line from the bin
-    toward the robot's centre (:data:`DROP_FALLBACKS`); where none is
-    reachable so, with the tools tilted down (:data:`DROP_TILTS`).
+    to :data:`RETREAT`), then the pair translates rigidly (closure) to the
+    drop of :func:`_pair_drop`. Either way, where the item would come near
+    the person on the way (``clearance``: lead tool poses -> the item's
+    distance from the person, ``doffsim.pipelines.departure``), the tools
+    first move further off along the person's ``forward`` axis and up
+    (:func:`doffsim.pipelines.departure.clear_leg`).
     """
     T_end = {arm: ik.tool_pose(arm, q_end[arm]) for arm in arms}
     lead = arms[-1]
+    away = forward * [1.0, 1.0, 0.0]
+    away /= max(float(np.linalg.norm(away)), 1e-9)
+
+    def straight(T_from: np.ndarray, T_to: np.ndarray) -> np.ndarray:
+        return geodesic_leg(T_from, T_to, dt, minimum=0.5)
+
     if len(arms) == 1:
-        # One arm ends its removal clear of the person (over the head): the
-        # SE(3) geodesic to the drop; where IK cannot follow it, a joint-space
-        # move to the IK at the drop instead.
-        leg = geodesic_leg(T_end[lead], drop_pose(T_end[lead]), dt)
-        q, err = _ik_path(ik, lead, leg, q_end[lead])
+        # One arm ends its removal clear of the head: the SE(3) geodesic to
+        # the drop, after a departure where the item would pass near the
+        # person (where IK cannot follow the departure, without it); where IK
+        # cannot follow the geodesic, a joint-space move to the IK at the drop
+        # from where the departure ends instead.
+        def reach_one(T: np.ndarray) -> bool:
+            return ik.solve(lead, T, q_init=q_end[lead], max_iterations=300).converged
+
+        way = clear_leg(T_end[lead], away, lambda T: geodesic_leg(T, drop_pose(T), dt),
+                        straight, clearance, reach_one)
+        q_off, err = q_end[lead][None], 0.0
+        if way.away or way.up:
+            q_off, err = _ik_path(ik, lead, straight(T_end[lead], way.via), q_end[lead])
+            if err >= IK_TOLERANCE:  # the departure out of reach: straight on from the end
+                way = way._replace(via=T_end[lead], away=0.0, up=0.0)
+                q_off, err = q_end[lead][None], 0.0
+        q, err = _ik_path(ik, lead, geodesic_leg(way.via, drop_pose(way.via), dt), q_off[-1])
         if err < IK_TOLERANCE:
-            return {lead: q}, err
-        drop = ik.solve(lead, drop_pose(T_end[lead]), q_init=q_end[lead], max_iterations=600)
-        move = joint_move(ik, {lead: q_end[lead]}, {lead: drop.q}, dt)[lead]
-        return {lead: move}, drop.position_error
+            return {lead: np.concatenate([q_off, q]) if way.away or way.up else q}, err
+        drop = ik.solve(lead, drop_pose(way.via), q_init=q_off[-1], max_iterations=600)
+        move = joint_move(ik, {lead: q_off[-1]}, {lead: drop.q}, dt)[lead]
+        q = np.concatenate([q_off, move]) if way.away or way.up else move
+        return {lead: q}, drop.position_error
     # Back away as far as the lead arm reaches, up to RETREAT.
     for distance in (RETREAT, 0.5 * RETREAT, 0.25 * RETREAT):
         T_back = T_end[lead].copy()
@@ -492,28 +533,65 @@ def _placement(ik: ArmIK, arms: tuple[str, ...], q_end: dict[str, np.ndarray],
             break
     other = arms[0]
     T_lead_other = geometry.inverse(T_end[lead]) @ T_end[other]
-    middle = np.mean([T_end[a][:3, 3] for a in arms], axis=0)
-    shift = middle - T_end[lead][:3, 3]  # the lead tool relative to the midpoint
+    T_goal = _pair_drop(ik, lead, T_back, T_lead_other, q_end, clearance)
+
+    def reach_pair(T: np.ndarray) -> bool:
+        return ik.solve_pair(lead, T, T_lead_other, q_end, max_iterations=300)[1] < IK_TOLERANCE
+
+    # Out of reach everywhere: let go where the departure ends, clear of the person.
+    way = clear_leg(T_back, away, (lambda T: T[None]) if T_goal is None else (
+        lambda T: geodesic_leg(T, T_goal, dt)), straight,
+        lambda T: clearance(np.concatenate([[T_end[lead]], retreat, T])), reach_pair)
+    leg = [retreat]
+    if way.away or way.up:
+        leg.append(straight(T_back, way.via))
+    if T_goal is not None:
+        leg.append(geodesic_leg(way.via, T_goal, dt))
+    return _pair_path(ik, arms, np.concatenate(leg), T_lead_other, q_end)
+
+
+def _pair_drop(ik: ArmIK, lead: str, T_back: np.ndarray, T_lead_other: np.ndarray,
+               q_end: dict[str, np.ndarray], clearance) -> np.ndarray | None:
+    """Where two tools let go of the item: the lead tool's pose (4, 4), or None.
+
+    The pair translates rigidly (closure) from ``T_back`` until the tools'
+    midpoint is above the bin, or, where one arm cannot reach that far
+    across, at the first point both reach on the line from it toward the
+    robot's centre (:data:`DROP_FALLBACKS`, then bisected toward the bin
+    between it and the fallback before, :data:`DROP_BISECTIONS`); where
+    none is reachable so, or the item would rest against the person there
+    (``clearance``), with the tools tilted down (:data:`DROP_TILTS`). None
+    where no drop is reachable and clear.
+    """
+    middle = 0.5 * (T_back[:3, 3] + (T_back @ T_lead_other)[:3, 3])
+    shift = middle - T_back[:3, 3]  # the midpoint relative to the lead tool
     approach = T_back[:3, 2] * [1.0, 1.0, 0.0]
     across = np.cross(approach, [0.0, 0.0, -1.0])  # tilting about it turns the tools down
     across /= max(float(np.linalg.norm(across)), 1e-9)
-    goals = []
-    for tilt, s in itertools.product((0.0, *DROP_TILTS), DROP_FALLBACKS):
-        goal = (1.0 - s) * np.asarray(BIN_DROP) + s * np.asarray(CENTRE_DROP)
+    for tilt in (0.0, *DROP_TILTS):
         R = geometry.rotation_exp(tilt * across)
-        T_goal = T_back.copy()
-        T_goal[:3, :3] = R @ T_back[:3, :3]
-        T_goal[:3, 3] = goal - R @ shift
-        # Reachable at all? One two-arm IK at the drop before the whole path.
-        _, err, _ = ik.solve_pair(lead, T_goal, T_lead_other, q_end, max_iterations=400)
-        goals.append((err, T_goal))
-        if err < IK_TOLERANCE:
-            break
-    err, T_goal = min(goals, key=lambda g: g[0])
-    # Out of reach everywhere: let go where the retreat ends, clear of the person.
-    leg = retreat if err >= IK_TOLERANCE else np.concatenate(
-        [retreat, geodesic_leg(T_back, T_goal, dt)])
-    return _pair_path(ik, arms, leg, T_lead_other, q_end)
+
+        def goal(s: float, R: np.ndarray = R) -> np.ndarray:
+            T = T_back.copy()
+            T[:3, :3] = R @ T_back[:3, :3]
+            T[:3, 3] = (1.0 - s) * np.asarray(BIN_DROP) + s * np.asarray(CENTRE_DROP) - R @ shift
+            return T
+
+        def reaches(T: np.ndarray) -> bool:
+            # One two-arm IK at the drop before the whole path.
+            return ik.solve_pair(lead, T, T_lead_other, q_end, max_iterations=400)[1] < IK_TOLERANCE
+
+        first = next((s for s in DROP_FALLBACKS if reaches(goal(s))), None)
+        if first is None:
+            continue
+        near, far = max((s for s in DROP_FALLBACKS if s < first), default=first), first
+        for _ in range(DROP_BISECTIONS if near < far else 0):  # unreachable, reachable
+            mid = 0.5 * (near + far)
+            near, far = (near, mid) if reaches(goal(mid)) else (mid, far)
+        found = goal(far)
+        if clearance(found[None])[0] >= ITEM_CLEARANCE:
+            return found
+    return None
 
 
 def drop_pose(T_world_tool: np.ndarray) -> np.ndarray:
@@ -532,6 +610,11 @@ def drop_pose(T_world_tool: np.ndarray) -> np.ndarray:
 
 #: Baxter's joint speed limits [rad/s] per arm joint, s0 ... w2 (doffsim.ik.JOINT_SPEEDS).
 JOINT_SPEED_LIMITS = np.array([JOINT_SPEEDS[j] for j in robot_names.arm_joints("left")])
+
+
+#: The retimed nominal moves its fastest joint at its limit to rounding (a
+#: ratio of 1 + 6e-14 seen); this much over still counts as within.
+SPEED_SLACK = 1e-9
 
 
 def _joint_speed_ratio(q: np.ndarray, dt: float) -> float:
