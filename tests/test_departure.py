@@ -191,3 +191,30 @@ def test_clear_leg_without_a_clear_way_takes_the_least_close_reachable_one():
     assert (way.away, way.up) == (0.0, 0.1)
     assert way.clearance == pytest.approx(0.015, abs=1e-12)  # [m]
     assert max(asked) == pytest.approx(0.3)  # the higher ones were asked, and refused
+
+
+@pytest.mark.parametrize("geoms, voxel", [([], 0.02), ([5], 0.02), ([-1], 0.02),
+                                          ([0], 0.0), ([0], float("nan"))])
+def test_geom_points_rejects_bad_input(geoms, voxel):
+    from doffsim.errors import DoffsimError
+
+    model = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><geom type="sphere" size="0.05"/></worldbody></mujoco>')
+    data = mujoco.MjData(model)
+    with pytest.raises(DoffsimError, match=r"geoms|voxel"):
+        geom_points(model, data, geoms, voxel=voxel)
+
+
+def test_clearance_and_departures_reject_bad_input():
+    from doffsim.errors import DoffsimError
+
+    item = HeldItem(np.zeros((1, 3)), np.array([0.01]))
+    with pytest.raises(DoffsimError, match="tool poses"):
+        item_clearance(item, _ball(), np.eye(4))  # one pose without its batch axis
+    with pytest.raises(DoffsimError, match="tool poses"):
+        item_clearance(item, _ball(), np.full((2, 4, 4), np.nan))
+    start = _at(0.0, 0.0, 0.5)
+    for bad in ({"away": ()}, {"up": (0.0, -0.1)}):
+        with pytest.raises(DoffsimError, match=r"away|up"):
+            clear_leg(start, np.array([1.0, 0.0, 0.0]), lambda T: T[None], _line,
+                      lambda T: item_clearance(item, _ball(), T), **bad)

@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from doffsim import geometry
+from doffsim.errors import InvalidValueError
 from doffsim.handle import HUMAN_PREFIX
 from doffsim.pipelines.capsules import Capsules, geom_capsules, nearest_capsule_distance_within
 
@@ -66,7 +67,16 @@ def geom_points(model: mujoco.MjModel, data: mujoco.MjData, geoms: Sequence[int]
     centre (their radius), capsules and cylinders their ends and centre,
     other shapes their centre (the bounding sphere's radius); the points
     are thinned to one per ``voxel`` cube (the one with the largest radius).
+
+    Raises:
+        InvalidValueError: No geoms, a geom id out of range, or a voxel not > 0.
     """
+    geoms = [int(g) for g in geoms]
+    if not geoms or any(not 0 <= g < model.ngeom for g in geoms):
+        raise InvalidValueError(
+            f"geoms must be one or more geom ids in [0, {model.ngeom}); got {geoms!r}")
+    if not (np.isfinite(voxel) and voxel > 0.0):
+        raise InvalidValueError(f"voxel must be a finite size > 0 [m]; got {voxel!r}")
     points, radii = [], []
     for g in geoms:
         R, c = data.geom_xmat[g].reshape(3, 3), data.geom_xpos[g]
@@ -130,7 +140,10 @@ def item_clearance(item: HeldItem, person: Capsules, T_world_tool: np.ndarray) -
         person: The person's capsules [m, world].
         T_world_tool: Tool poses (k, 4, 4).
     """
-    T = np.asarray(T_world_tool, dtype=float).reshape(-1, 4, 4)
+    T = np.asarray(T_world_tool, dtype=float)
+    if T.ndim != 3 or T.shape[1:] != (4, 4) or not np.all(np.isfinite(T)):
+        raise InvalidValueError(
+            f"tool poses must be finite (k, 4, 4) transforms; got shape {T.shape}")
     out = np.full(T.shape[0], np.inf)
     # The item's bounding sphere first: poses whose sphere keeps the
     # clearance cannot bring any point closer (exact, and most of a carry).
@@ -207,6 +220,10 @@ def clear_leg(T_start: np.ndarray, away_axis: np.ndarray,
         up: Distances tried upward [m].
     """
     axis = np.asarray(away_axis, dtype=float)
+    for name, values in (("away", away), ("up", up)):
+        if not len(values) or not all(np.isfinite(v) and v >= 0.0 for v in values):
+            raise InvalidValueError(f"{name} must be one or more distances >= 0 [m]; "
+                                    f"got {tuple(values)!r}")
     candidates = sorted(itertools.product(away, up), key=lambda c: (c[0] + c[1], c[1]))
     tried = []
     for n, (a, u) in enumerate(candidates):
