@@ -251,3 +251,27 @@ def test_a_planning_model_measures_the_person_only(built):
     assert model.nq == len(human_names.JOINTS)
     assert {model.joint(j).name for j in range(model.njnt)} == {
         HUMAN_PREFIX + j for j in human_names.JOINTS}
+
+
+def test_the_least_intruding_stance_counts_its_carry():
+    # Stance 0's approach barely intruded (its carry unplanned: a lower
+    # bound); stance 1 intruded 1 mm with its carry. Planning stance 0's
+    # carry shows 30 mm: stance 1 is the least intruding, not stance 0.
+    def plan(i, intrusion, carried):
+        return support._RobotPlan(Stance(0.8 + 0.1 * i, 0.0, math.pi), None, None, None, None,
+                                  np.zeros((1, 14)) if carried else None, 0.0, 0.0, intrusion)
+
+    replanned = []
+
+    def replan(robot, q_init):
+        replanned.append(robot.stance)
+        return plan(0, 0.03, True)  # [m]
+
+    tried = [(plan(0, 1e-5, False), {}), (plan(1, 1e-3, True), {}), (plan(2, 0.02, False), {})]
+    best = support._least_intruding(tried, replan)
+    assert best.stance == Stance(0.9, 0.0, math.pi) and best.intrusion == 1e-3
+    assert replanned == [Stance(0.8, 0.0, math.pi)]  # stance 2's bound (20 mm) was never lower
+    # Where the replanned carry adds nothing, the first stance stays the least.
+    tried = [(plan(0, 1e-5, False), {}), (plan(1, 1e-3, True), {})]
+    again = support._least_intruding(tried, lambda r, q: r._replace(placement=np.zeros((1, 14))))
+    assert again.stance == Stance(0.8, 0.0, math.pi) and again.intrusion == 1e-5

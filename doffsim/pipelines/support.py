@@ -650,6 +650,23 @@ class _Robot:
         return interpolate_rows(carry, slow)[1:], error
 
 
+def _least_intruding(tried: list, replan) -> _RobotPlan:
+    """The plan of least intrusion, its carry included, among stances tried.
+
+    A stance whose approach intruded was tried without its carry, so its
+    intrusion is a lower bound: while the least of them is one of those, its
+    carry is planned (``replan(plan, q_init)``) and counted, until the least
+    is a plan whose carry counts (the first of ties). ``tried`` (pairs of
+    plan and IK seed) is updated in place.
+    """
+    while True:
+        k = min(range(len(tried)), key=lambda k: tried[k][0].intrusion)
+        robot, q_init = tried[k]
+        if robot.placement is not None:
+            return robot
+        tried[k] = (replan(robot, q_init), q_init)
+
+
 def build_support(
     demo: Demonstration,
     processed: ProcessedSegment,
@@ -764,10 +781,8 @@ def build_support(
         tried.append((planner.plan(candidate, q_init), q_init))
         if tried[-1][0].intrusion == 0.0:
             break
-    # The first clear stance, else the least intruding (its carry planned).
-    robot, q_init = min(tried, key=lambda r: r[0].intrusion)
-    if robot.placement is None:
-        robot = planner.plan(robot.stance, q_init, always_carry=True)
+    # The first clear stance, else the least intruding, carry included.
+    robot = _least_intruding(tried, lambda r, q: planner.plan(r.stance, q, always_carry=True))
     stance = robot.stance
     T_world_stance = stance_to_world(stance)
 
