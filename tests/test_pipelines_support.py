@@ -275,3 +275,32 @@ def test_the_least_intruding_stance_counts_its_carry():
     tried = [(plan(0, 1e-5, False), {}), (plan(1, 1e-3, True), {})]
     again = support._least_intruding(tried, lambda r, q: r._replace(placement=np.zeros((1, 14))))
     assert again.stance == Stance(0.8, 0.0, math.pi) and again.intrusion == 1e-5
+
+
+def test_a_finger_may_pass_between_an_apron_and_the_body_at_the_grasp():
+    # The apron lies on the torso: at the waist grasp a finger comes 2-3 mm
+    # from the body, inside the 5 mm tools otherwise keep. Only within 1 cm
+    # of the grasp does that count as clear (the finger never enters the body).
+    from doffsim.pipelines.approach import (
+        TOOL_PERSON_GAP,
+        PathCheck,
+        grasp_touch_frames,
+    )
+
+    subject = subject_from_name(SUBJECT)
+    demo = generate_demonstration("apron", subject)
+    stance = Stance(0.9, 0.0, math.pi)
+    setup = support.build_support(demo, process_demonstration(demo)[0], stance=stance)
+    assert setup.feasible and setup.path_intrusion == 0.0
+    model, handle = build_scene(subject.anthropometry, stance, ppe="apron",
+                                tools=dict(TASK_TOOLS["apron"]))
+    check = PathCheck(model, handle, setup.arms)
+    approach = np.asarray(setup.q_approach)
+    gap = TOOL_PERSON_GAP - check(approach, setup.q_human0, with_item=True)  # [m]
+    assert 0.0 < gap < TOOL_PERSON_GAP
+    dt = float(np.median(np.diff(demo.times)))
+    assert check(approach, setup.q_human0, with_item=True,
+                 at_grasp=(0, grasp_touch_frames(dt))) == 0.0
+    # Excusing only the last 5 frames, the finger still intrudes further out.
+    assert check(approach, setup.q_human0, with_item=True, at_grasp=(0, 5)) > 0.0
+    check.close()

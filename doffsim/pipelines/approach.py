@@ -29,6 +29,12 @@ PATH_CHECK_EVERY = 5
 SELF_GAP = 0.001
 TOOL_PERSON_GAP = 0.005
 TOOL_ITEM_GAP = 0.001
+#: Within this distance of the grasp pose [m] (the end of the straight-in
+#: approach, the dwell, the start of the carry) the tools may come as close
+#: as touching the person, not into them: an item lying on the body (an
+#: apron at the waist) is grasped with a finger between it and the body,
+#: 2-3 mm from the torso (a doffsim choice).
+GRASP_TOUCH = 0.01
 #: Pre-grasp standoff along the approach axis [m].
 STANDOFF = 0.10
 #: Joint speed of the move to the pre-grasp pose [rad/s] (a doffsim choice,
@@ -61,6 +67,11 @@ def _cap_tool_speed(ik: ArmIK, home: Mapping[str, np.ndarray], pre: Mapping[str,
     clock = np.concatenate([[0.0], np.cumsum(np.maximum(need, dt))])
     m = int(np.ceil(clock[-1] / dt - 1e-9)) + 1
     return np.interp(np.minimum(np.arange(m) * dt, clock[-1]), clock, tau)
+
+
+def grasp_touch_frames(dt: float) -> int:
+    """How many last frames of :func:`approach_trajectory` are within :data:`GRASP_TOUCH`."""
+    return int(np.ceil(GRASP_TOUCH / APPROACH_SPEED / dt)) + max(round(DWELL / dt), 1)
 
 
 def joint_move(ik: ArmIK, start: Mapping[str, np.ndarray], end: Mapping[str, np.ndarray],
@@ -134,9 +145,10 @@ class PathCheck:
     :data:`PATH_CHECK_EVERY`-th frame, robot geoms given a margin of
     :data:`PATH_CLEARANCE`). Along the approach (the person in the neutral
     posture, the item worn) the robot keeps :data:`PATH_CLEARANCE` from the
-    person (its tools :data:`TOOL_PERSON_GAP`) and from the item (its tools
-    stay :data:`TOOL_ITEM_GAP` off it before the grasp), and :data:`SELF_GAP`
-    between its own links. Along the carry (the person in the last posture
+    person (its tools :data:`TOOL_PERSON_GAP`, and within
+    :data:`GRASP_TOUCH` of the grasp only out of the person) and from the
+    item (its tools stay :data:`TOOL_ITEM_GAP` off it before the grasp), and
+    :data:`SELF_GAP` between its own links. Along the carry (the person in the last posture
     of their motion; the item, held, is left out) the same clearances from
     the person and between its links hold.
     """
@@ -158,19 +170,26 @@ class PathCheck:
         """Gives the model its margins back."""
         self.model.geom_margin[:] = self.margin
 
-    def __call__(self, rows: np.ndarray, q_human: np.ndarray, with_item: bool) -> float:
+    def __call__(self, rows: np.ndarray, q_human: np.ndarray, with_item: bool,
+                 at_grasp: tuple[int, int] = (0, 0)) -> float:
         """Deepest intrusion into the clearances along robot joint rows (k, 14) [m].
 
         Args:
             rows: Both arms' joints per frame, ``doffsim.plan.ROBOT_JOINTS`` order.
             q_human: The person's posture (28,) held meanwhile.
             with_item: The item is worn and not yet grasped (tools keep off it).
+            at_grasp: How many first and last rows are within
+                :data:`GRASP_TOUCH` of the grasp: there the tools need no gap
+                from the person, only to stay out of them.
         """
         model, data, handle = self.model, self.data, self.handle
         robot, human, item, tool = self.robot, self.human, self.item, self.tool
         data.qpos[handle.human.qpos] = q_human
         worst = 0.0
-        for q in rows[::PATH_CHECK_EVERY]:
+        first, last = at_grasp[0], rows.shape[0] - at_grasp[1]
+        for i in range(0, rows.shape[0], PATH_CHECK_EVERY):
+            q = rows[i]
+            tool_gap = 0.0 if i < first or i >= last else TOOL_PERSON_GAP
             for arm in robot_names.ARMS:
                 data.qpos[handle.arms[arm].qpos] = q[slice(0, 7) if arm == "left" else slice(7, 14)]
             mujoco.mj_kinematics(model, data)
@@ -185,7 +204,7 @@ class PathCheck:
             need = np.full(k, -np.inf)
             need[r1 & r2] = SELF_GAP
             person = (r1 & human[g2]) | (r2 & human[g1])
-            need[person] = np.where(by_tool[person], TOOL_PERSON_GAP, PATH_CLEARANCE)
+            need[person] = np.where(by_tool[person], tool_gap, PATH_CLEARANCE)
             if with_item:
                 touch = (r1 & item[g2]) | (r2 & item[g1])
                 need[touch] = np.where(by_tool[touch], TOOL_ITEM_GAP, PATH_CLEARANCE)

@@ -71,7 +71,12 @@ from doffsim.ik_qp import solve_ik_velocity
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D, HANDS_TO_FACE_RATE_HZ
 from doffsim.optimize import OffsetSpline, OptimizationResult, build_problem, solve_cem
 from doffsim.optimize.rollout import RolloutEvaluator
-from doffsim.pipelines.approach import PathCheck, approach_trajectory
+from doffsim.pipelines.approach import (
+    GRASP_TOUCH,
+    PathCheck,
+    approach_trajectory,
+    grasp_touch_frames,
+)
 from doffsim.pipelines.capsules import body_geoms, nearest_capsule_distance
 from doffsim.pipelines.departure import (
     AWAY,
@@ -591,7 +596,8 @@ class _Robot:
         q_robot_hold = np.concatenate([q_hold.get(arm, home[arm]) for arm in robot_names.ARMS])
         approach = approach_trajectory(ik, q_hold, self.dt)
         check = PathCheck(model, handle, arms)
-        intrusion = check(approach, self.q_human0, with_item=True)
+        intrusion = check(approach, self.q_human0, with_item=True,
+                          at_grasp=(0, grasp_touch_frames(self.dt)))
         placement, carry_error = None, 0.0
         if intrusion == 0.0 or always_carry:
             # The held part keeps clear of the person where they end up.
@@ -604,7 +610,14 @@ class _Robot:
             person = person_capsules(model, out)
             placement, carry_error = self._carry(
                 stance, q_hold, q_robot_hold, lambda T: item_clearance(item, person, T))
-            intrusion = max(intrusion, check(placement, self.q_human_end, with_item=False))
+            # The carry leaves the grasp: its first frames are within GRASP_TOUCH of it.
+            lead = arms[-1]
+            start = ik.tool_pose(lead, q_hold[lead])[:3, 3]
+            cols = _robot_columns(lead)
+            near = next((k for k, q in enumerate(placement) if np.linalg.norm(
+                ik.tool_pose(lead, q[cols])[:3, 3] - start) > GRASP_TOUCH), len(placement))
+            intrusion = max(intrusion, check(placement, self.q_human_end, with_item=False,
+                                             at_grasp=(near, 0)))
         check.close()
         return _RobotPlan(stance, T_world_part, item_points, q_robot_hold, approach, placement,
                           hold_error, carry_error, intrusion)

@@ -50,7 +50,12 @@ from doffsim.optimize import (
     solve_cem,
 )
 from doffsim.optimize.rollout import RolloutEvaluator
-from doffsim.pipelines.approach import PathCheck, approach_trajectory, joint_move
+from doffsim.pipelines.approach import (
+    PathCheck,
+    approach_trajectory,
+    grasp_touch_frames,
+    joint_move,
+)
 from doffsim.pipelines.capsules import body_geoms, nearest_capsule_distance_within
 from doffsim.pipelines.departure import (
     ITEM_CLEARANCE,
@@ -259,7 +264,7 @@ def _clear_stance(search, ik: ArmIK, q_human: np.ndarray, subject, task: str, to
         approach = approach_trajectory(ik, q_grasp, dt)
         model, handle = build_scene(subject, search.grid.stance(index), ppe=task, tools=tools)
         check = PathCheck(model, handle, arms)
-        intrusion = check(approach, q_human, with_item=True)
+        intrusion = check(approach, q_human, with_item=True, at_grasp=(0, grasp_touch_frames(dt)))
         check.close()
         if best is None or intrusion < best[1]:
             best = (index, intrusion)
