@@ -4,8 +4,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from doffsim import geometry
 from doffsim.demo.subjects import subject_from_name
-from doffsim.pipelines.capsules import Capsules
+from doffsim.errors import DoffsimError
+from doffsim.pipelines.capsules import Capsules, nearest_capsule_distance
 from doffsim.pipelines.departure import (
     ITEM_CLEARANCE,
     SLACK,
@@ -113,22 +115,20 @@ def test_geom_points_of_simple_shapes():
 
 @pytest.fixture(scope="module")
 def hooded():
+    """A worn hood held at its left fringe: the item, the person and the tool pose."""
     model, handle = build_scene(subject_from_name("p50-female").anthropometry,
                                 Stance(1.0, 0.0, np.pi), ppe="hood")
     data = mujoco.MjData(model)
     handle.reset(model, data)
     mujoco.mj_forward(model, data)
-    return model, data, handle
+    site = handle.ppe_item.grasp_sites["fringe_left"]
+    T_tool = geometry.from_pos_mat(data.site_xpos[site], data.site_xmat[site])
+    item = held_item(*geom_points(model, data, handle.ppe_item.geoms), T_tool)
+    return item, person_capsules(model, data), T_tool
 
 
 def test_a_worn_hood_touches_the_person_and_clears_them_lifted_off(hooded):
-    model, data, handle = hooded
-    site = handle.ppe_item.grasp_sites["fringe_left"]
-    T_tool = np.eye(4)
-    T_tool[:3, :3] = data.site_xmat[site].reshape(3, 3)
-    T_tool[:3, 3] = data.site_xpos[site]
-    item = held_item(model, data, handle.ppe_item.geoms, T_tool)
-    person = person_capsules(model, data)
+    item, person, T_tool = hooded
     worn = item_clearance(item, person, T_tool[None])[0]
     assert worn < 0.0  # pads on the head, the cape on the shoulders (capsules contain geoms)
     lifted = T_tool.copy()
@@ -142,15 +142,7 @@ def test_a_worn_hood_touches_the_person_and_clears_them_lifted_off(hooded):
 def test_item_clearance_equals_the_brute_force_distance(hooded):
     # The bounding-sphere shortcut must give exactly the per-point answer:
     # the hood held at random poses around the head, from touching to far.
-    from doffsim.pipelines.capsules import nearest_capsule_distance
-
-    model, data, handle = hooded
-    site = handle.ppe_item.grasp_sites["fringe_left"]
-    T_tool = np.eye(4)
-    T_tool[:3, :3] = data.site_xmat[site].reshape(3, 3)
-    T_tool[:3, 3] = data.site_xpos[site]
-    item = held_item(model, data, handle.ppe_item.geoms, T_tool)
-    person = person_capsules(model, data)
+    item, person, T_tool = hooded
     rng = np.random.default_rng(0)
     poses = np.tile(T_tool, (200, 1, 1))
     poses[:, :3, 3] += rng.uniform(-0.4, 0.4, (200, 3))  # [m]
@@ -196,8 +188,6 @@ def test_clear_leg_without_a_clear_way_takes_the_least_close_reachable_one():
 @pytest.mark.parametrize("geoms, voxel", [([], 0.02), ([5], 0.02), ([-1], 0.02),
                                           ([0], 0.0), ([0], float("nan"))])
 def test_geom_points_rejects_bad_input(geoms, voxel):
-    from doffsim.errors import DoffsimError
-
     model = mujoco.MjModel.from_xml_string(
         '<mujoco><worldbody><geom type="sphere" size="0.05"/></worldbody></mujoco>')
     data = mujoco.MjData(model)
@@ -206,8 +196,6 @@ def test_geom_points_rejects_bad_input(geoms, voxel):
 
 
 def test_clearance_and_departures_reject_bad_input():
-    from doffsim.errors import DoffsimError
-
     item = HeldItem(np.zeros((1, 3)), np.array([0.01]))
     with pytest.raises(DoffsimError, match="tool poses"):
         item_clearance(item, _ball(), np.eye(4))  # one pose without its batch axis

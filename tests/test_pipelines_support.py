@@ -17,6 +17,7 @@ from doffsim.human import names as human_names
 from doffsim.human.model import build_human
 from doffsim.ik import ArmIK
 from doffsim.pipelines import support
+from doffsim.pipelines.approach import TOOL_PERSON_GAP, PathCheck, grasp_touch_frames
 from doffsim.pipelines.evaluate import evaluated
 from doffsim.pipelines.execute import execute_plan
 from doffsim.pipelines.transfer import BIN_DROP, GRASP_GAP
@@ -281,12 +282,6 @@ def test_a_finger_may_pass_between_an_apron_and_the_body_at_the_grasp():
     # The apron lies on the torso: at the waist grasp a finger comes 2-3 mm
     # from the body, inside the 5 mm tools otherwise keep. Only within 1 cm
     # of the grasp does that count as clear (the finger never enters the body).
-    from doffsim.pipelines.approach import (
-        TOOL_PERSON_GAP,
-        PathCheck,
-        grasp_touch_frames,
-    )
-
     subject = subject_from_name(SUBJECT)
     demo = generate_demonstration("apron", subject)
     stance = Stance(0.9, 0.0, math.pi)

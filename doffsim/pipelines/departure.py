@@ -109,10 +109,8 @@ def geom_points(model: mujoco.MjModel, data: mujoco.MjData, geoms: Sequence[int]
     return points[keep], radii[keep]
 
 
-def held_item(model: mujoco.MjModel, data: mujoco.MjData, geoms: Sequence[int],
-              T_world_tool: np.ndarray) -> HeldItem:
-    """The item's geoms, as placed in ``data``, in the frame of a tool holding it there."""
-    points, radius = geom_points(model, data, geoms)
+def held_item(points: np.ndarray, radius: np.ndarray, T_world_tool: np.ndarray) -> HeldItem:
+    """Surface points (:func:`geom_points`) [m, world] in the frame of the tool holding them."""
     T_tool_world = geometry.inverse(T_world_tool)
     return HeldItem(points @ T_tool_world[:3, :3].T + T_tool_world[:3, 3], radius)
 

@@ -149,8 +149,6 @@ ROBOT_CLEARANCE = 0.05
 #: Clearance the person keeps from the held part [m] (same exception: the
 #: worn item touches the head at the start).
 ITEM_CLEARANCE = 0.01
-#: The held part's surface is sampled at about this spacing [m].
-ITEM_VOXEL = 0.02
 #: Weight of the target body's rotation error against its position error
 #: in the tracking cost and the IK [m per rad] (the head turns about the neck,
 #: ~0.15 m below the face).
@@ -435,15 +433,6 @@ def _held_part(model: mujoco.MjModel, handle, sites: Mapping[str, str]) -> str:
     return parts.pop()
 
 
-def _part_points(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> tuple[
-        np.ndarray, np.ndarray]:
-    """Surface points (p, 3) [m, world] and radii (p,) of a body's collision geoms.
-
-    See :func:`doffsim.pipelines.departure.geom_points` (one per :data:`ITEM_VOXEL`).
-    """
-    return geom_points(model, data, body_geoms(model, {body}), ITEM_VOXEL)
-
-
 class _CarryIK:
     """Tool IK of the carry: ArmIK's model, task and limits, and the pairs it leaves out.
 
@@ -584,7 +573,7 @@ class _Robot:
         handle.reset(model, data)
         body = model.body(PPE_PREFIX + self.part).id
         T_world_part = geometry.from_pos_mat(data.xpos[body], data.xmat[body])
-        item_points = _part_points(model, data, body)
+        item_points = geom_points(model, data, body_geoms(model, {body}))  # [m, world]
         hold_error, q_hold = 0.0, {}
         for arm in arms:
             result = ik.solve(arm, T_world_part @ self.T_part_site[arm],
@@ -601,8 +590,9 @@ class _Robot:
         placement, carry_error = None, 0.0
         if intrusion == 0.0 or always_carry:
             # The held part keeps clear of the person where they end up.
-            T_world_lead = ik.tool_pose(arms[-1], q_hold[arms[-1]])
-            item = held_item(model, data, body_geoms(model, {body}), T_world_lead)
+            lead = arms[-1]
+            T_world_lead = ik.tool_pose(lead, q_hold[lead])
+            item = held_item(*item_points, T_world_lead)
             out = mujoco.MjData(model)
             out.qpos[:] = data.qpos
             out.qpos[handle.human.qpos] = self.q_human_end
@@ -611,11 +601,10 @@ class _Robot:
             placement, carry_error = self._carry(
                 stance, q_hold, q_robot_hold, lambda T: item_clearance(item, person, T))
             # The carry leaves the grasp: its first frames are within GRASP_TOUCH of it.
-            lead = arms[-1]
-            start = ik.tool_pose(lead, q_hold[lead])[:3, 3]
             cols = _robot_columns(lead)
             near = next((k for k, q in enumerate(placement) if np.linalg.norm(
-                ik.tool_pose(lead, q[cols])[:3, 3] - start) > GRASP_TOUCH), len(placement))
+                ik.tool_pose(lead, q[cols])[:3, 3] - T_world_lead[:3, 3]) > GRASP_TOUCH),
+                len(placement))
             intrusion = max(intrusion, check(placement, self.q_human_end, with_item=False,
                                              at_grasp=(near, 0)))
         check.close()

@@ -60,6 +60,7 @@ from doffsim.pipelines.capsules import body_geoms, nearest_capsule_distance_with
 from doffsim.pipelines.departure import (
     ITEM_CLEARANCE,
     clear_leg,
+    geom_points,
     held_item,
     item_clearance,
     moved_capsules,
@@ -437,7 +438,7 @@ def build_transfer(
     # the part the tools hold (rigid in the lead tool's frame) clear of the person.
     part_id = model0.body(PPE_PREFIX + part).id
     T_world_part0 = geometry.from_pos_mat(data0.xpos[part_id], data0.xmat[part_id])
-    item = held_item(model0, data0, body_geoms(model0, {part_id}),
+    item = held_item(*geom_points(model0, data0, body_geoms(model0, {part_id})),
                      T_world_part0 @ T_part_site[arms[-1]])
     person = moved_capsules(person_capsules(model0, data0),
                             T_world_stance @ geometry.inverse(stance_to_world(demo.stance)))
@@ -516,19 +517,19 @@ def _placement(ik: ArmIK, arms: tuple[str, ...], q_end: dict[str, np.ndarray],
 
         way = clear_leg(T_end[lead], away, lambda T: geodesic_leg(T, drop_pose(T), dt),
                         straight, clearance, reach_one)
-        q_off, err = q_end[lead][None], 0.0
+        q_off = np.empty((0, q_end[lead].size))  # the departure's joints, if any
         if way.away or way.up:
             q_off, err = _ik_path(ik, lead, straight(T_end[lead], way.via), q_end[lead])
             if err >= IK_TOLERANCE:  # the departure out of reach: straight on from the end
                 way = way._replace(via=T_end[lead], away=0.0, up=0.0)
-                q_off, err = q_end[lead][None], 0.0
-        q, err = _ik_path(ik, lead, geodesic_leg(way.via, drop_pose(way.via), dt), q_off[-1])
+                q_off = q_off[:0]
+        q_from = q_off[-1] if len(q_off) else q_end[lead]
+        q, err = _ik_path(ik, lead, geodesic_leg(way.via, drop_pose(way.via), dt), q_from)
         if err < IK_TOLERANCE:
-            return {lead: np.concatenate([q_off, q]) if way.away or way.up else q}, err
-        drop = ik.solve(lead, drop_pose(way.via), q_init=q_off[-1], max_iterations=600)
-        move = joint_move(ik, {lead: q_off[-1]}, {lead: drop.q}, dt)[lead]
-        q = np.concatenate([q_off, move]) if way.away or way.up else move
-        return {lead: q}, drop.position_error
+            return {lead: np.concatenate([q_off, q])}, err
+        drop = ik.solve(lead, drop_pose(way.via), q_init=q_from, max_iterations=600)
+        move = joint_move(ik, {lead: q_from}, {lead: drop.q}, dt)[lead]
+        return {lead: np.concatenate([q_off, move])}, drop.position_error
     # Back away as far as the lead arm reaches, up to RETREAT.
     for distance in (RETREAT, 0.5 * RETREAT, 0.25 * RETREAT):
         T_back = T_end[lead].copy()
@@ -573,6 +574,11 @@ def _pair_drop(ik: ArmIK, lead: str, T_back: np.ndarray, T_lead_other: np.ndarra
     approach = T_back[:3, 2] * [1.0, 1.0, 0.0]
     across = np.cross(approach, [0.0, 0.0, -1.0])  # tilting about it turns the tools down
     across /= max(float(np.linalg.norm(across)), 1e-9)
+
+    def reaches(T: np.ndarray) -> bool:
+        # One two-arm IK at the drop before the whole path.
+        return ik.solve_pair(lead, T, T_lead_other, q_end, max_iterations=400)[1] < IK_TOLERANCE
+
     for tilt in (0.0, *DROP_TILTS):
         R = geometry.rotation_exp(tilt * across)
 
@@ -581,10 +587,6 @@ def _pair_drop(ik: ArmIK, lead: str, T_back: np.ndarray, T_lead_other: np.ndarra
             T[:3, :3] = R @ T_back[:3, :3]
             T[:3, 3] = (1.0 - s) * np.asarray(BIN_DROP) + s * np.asarray(CENTRE_DROP) - R @ shift
             return T
-
-        def reaches(T: np.ndarray) -> bool:
-            # One two-arm IK at the drop before the whole path.
-            return ik.solve_pair(lead, T, T_lead_other, q_end, max_iterations=400)[1] < IK_TOLERANCE
 
         first = next((s for s in DROP_FALLBACKS if reaches(goal(s))), None)
         if first is None:
