@@ -25,7 +25,7 @@ from doffsim.human import names
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.model import build_human
 from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
-from doffsim.ik_qp import solve_ik_velocity
+from doffsim.ik_qp import PostureTask, solve_ik_velocity
 
 POSITION_TOLERANCE = 0.005  # [m]: a hand within 5 mm of its target has arrived
 IK_DT = 0.02  # [s] integration step (limits see it)
@@ -101,7 +101,7 @@ class HumanIK:
             )
             for side in names.SIDES
         }
-        self._posture = mink.PostureTask(self.model, cost=self._posture_costs())
+        self._posture = PostureTask(self.model, cost=self._posture_costs())
         joint_speed = {
             j: (SPINE_SPEED if j in names.SPINE_JOINTS else ARM_SPEED)
             for j in names.UPPER_BODY_JOINTS

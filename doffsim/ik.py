@@ -29,7 +29,7 @@ import numpy as np
 from doffsim.errors import unknown_name
 from doffsim.handle import descends
 from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
-from doffsim.ik_qp import solve_ik_velocity
+from doffsim.ik_qp import PostureTask, solve_ik_velocity
 from doffsim.robot import names
 from doffsim.robot.baxter import check_tools, home_configuration, load_baxter_spec
 from doffsim.validation import real_array
@@ -144,7 +144,7 @@ class ArmIK:
             )
             for arm in names.ARMS
         }
-        self._posture = mink.PostureTask(self.model, cost=1e-3)
+        self._posture = PostureTask(self.model, cost=1e-3)
         # The other tool relative to the lead's (two-arm closure), per lead arm.
         self._pairs = {
             lead: mink.RelativeFrameTask(

@@ -106,15 +106,21 @@ class JointBoxLimit(mink.Limit):
         eye = np.eye(model.nv)[self._rows]
         self._G = np.vstack([eye, -eye])
         self._G.setflags(write=False)
+        self._step_dt = None  # the dt of the cached speed steps
+        self._step = np.empty(0)
 
     def compute_qp_inequalities(self, configuration: mink.Configuration,
                                 dt: float) -> mink.Constraint:
         """``G Δq <= h`` with ``G = [I; -I]`` over the limited degrees of freedom."""
         if not self._rows.size:
             return mink.Constraint()
-        q = configuration.q
-        up = self._speed * dt
-        down = up.copy()
-        up[self._cfg] = np.minimum(up[self._cfg], self.gain * (self._upper - q[self._cfg_q]))
-        down[self._cfg] = np.minimum(down[self._cfg], self.gain * (q[self._cfg_q] - self._lower))
+        if dt != self._step_dt:
+            # The speed steps v dt of the configuration-limited and the limited dofs.
+            step = self._speed * dt
+            self._step, self._step_cfg, self._step_dt = step, step[self._cfg], dt
+        q = configuration.data.qpos[self._cfg_q]  # read only (mink's ``q`` copies all of it)
+        up = self._step.copy()
+        down = self._step.copy()
+        up[self._cfg] = np.minimum(self._step_cfg, self.gain * (self._upper - q))
+        down[self._cfg] = np.minimum(self._step_cfg, self.gain * (q - self._lower))
         return mink.Constraint(G=self._G, h=np.concatenate([up[self._rows], down[self._rows]]))

@@ -55,6 +55,12 @@ UNIT_SCHEMA = 1
 STUDY_XS = (0.8, 0.9, 1.0)
 STUDY_YS = (-0.15, 0.0, 0.15)
 STUDY_THETAS = (math.pi,)
+#: Rough wall time of one unit per item [s] (``benchmarks/run.py``,
+#: ``plan_seconds_<item>``, 2 cores). Only the order of the work uses it:
+#: the longest units go first, so no worker is left with a long unit while
+#: the other one idles at the end (results do not depend on the order).
+UNIT_SECONDS = {"hood": 41.0, "coverall": 38.0, "faceshield": 17.0, "apron": 17.0,
+                "goggles": 14.0}
 
 
 @dataclass(frozen=True)
@@ -444,6 +450,8 @@ def run_study(
     videos = out / "videos" if video else None
     todo = [(config, task, i, name, recordings, videos) for task in config.tasks
             for i, name in enumerate(names) if not unit_path(out, task, name).exists()]
+    # Longest first (stable: table order among equals).
+    todo.sort(key=lambda args: -UNIT_SECONDS.get(args[1], 0.0))
     total = len(config.tasks) * len(names)
     bar = progress(total, total - len(todo)) if progress else None
     failures = []

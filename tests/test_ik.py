@@ -16,7 +16,7 @@ from doffsim.ik import (
     clear_solve_cache,
 )
 from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
-from doffsim.ik_qp import IkSolveError, solve_ik_velocity
+from doffsim.ik_qp import IkSolveError, PostureTask, solve_ik_velocity
 from doffsim.robot import names
 
 
@@ -206,8 +206,9 @@ def test_joint_box_limit_is_minks_two_joint_limits(ik):
         # Inside the range, and (every third) a little outside it.
         q = rng.uniform(lo - 0.05 * (k % 3 == 0), hi + 0.05 * (k % 3 == 0))
         configuration.update(q)
-        ours = box.compute_qp_inequalities(configuration, IK_DT)
-        theirs = [limit.compute_qp_inequalities(configuration, IK_DT) for limit in mink_limits]
+        dt = IK_DT * (1 + k % 2)  # a change of dt renews the cached speed steps
+        ours = box.compute_qp_inequalities(configuration, dt)
+        theirs = [limit.compute_qp_inequalities(configuration, dt) for limit in mink_limits]
         up, down = _box(ours, nv)
         bounds = [_box(c, nv) for c in theirs]
         np.testing.assert_array_equal(up, np.minimum(bounds[0][0], bounds[1][0]))
@@ -222,3 +223,22 @@ def test_joint_box_limit_refuses_free_joints():
         "<mujoco><worldbody><body><freejoint/><geom size='0.1'/></body></worldbody></mujoco>")
     with pytest.raises(DoffsimError, match="hinge and slide"):
         JointBoxLimit(model, {})
+
+
+def test_posture_task_is_minks_bit_for_bit_and_follows_its_cost(ik):
+    # The cached Jacobians give mink's residual exactly, also after a new cost.
+    ours, theirs = PostureTask(ik.model, cost=1e-3), mink.PostureTask(ik.model, cost=1e-3)
+    configuration = mink.Configuration(ik.model)
+    for k, q in enumerate(_folded_configurations(ik, count=6, seed=2)):
+        if k == 3:
+            cost = np.linspace(1e-3, 2e-2, ik.model.nv)
+            ours.set_cost(cost)
+            theirs.set_cost(cost)
+        configuration.update(q)
+        for task in (ours, theirs):
+            task.set_target(ik.home)
+        for a, b in zip(ours.compute_qp_residual(configuration),
+                        theirs.compute_qp_residual(configuration), strict=True):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(ours.compute_jacobian(configuration),
+                                      theirs.compute_jacobian(configuration))

@@ -98,3 +98,28 @@ def test_resume_refuses_other_settings(study, tmp_path):
 def test_bad_configuration(kwargs, match):
     with pytest.raises(DoffsimError, match=match):
         StudyConfig(**kwargs)
+
+
+def test_the_longest_units_run_first_and_the_table_keeps_its_order(tmp_path, monkeypatch):
+    # The work is ordered by UNIT_SECONDS (longest first, table order among
+    # equals); scores.csv stays in table order whatever order units finish in.
+    import doffsim.study as study_module
+
+    config = StudyConfig(subjects=2, tasks=("goggles", "hood", "apron"))
+    ran = []
+
+    def fake_work(args):
+        _, task, _, name, _, _ = args
+        ran.append((task, name))
+        return task, name, f"not run ({task} {name})"  # a failure row keeps it short
+
+    monkeypatch.setattr(study_module, "_work", fake_work)
+    import doffsim.study_report as report
+
+    monkeypatch.setattr(report, "write_report", lambda *a: None)  # no table of no units
+    run_study(config, tmp_path, jobs=1)
+    seconds = study_module.UNIT_SECONDS
+    assert seconds["hood"] > seconds["apron"] > seconds["goggles"]
+    assert ran == [("hood", "s01"), ("hood", "s02"), ("apron", "s01"), ("apron", "s02"),
+                   ("goggles", "s01"), ("goggles", "s02")]
+    assert (tmp_path / "failures.txt").read_text().splitlines()[0] == "hood s01: not run (hood s01)"

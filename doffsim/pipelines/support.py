@@ -67,7 +67,7 @@ from doffsim.human.model import build_human
 from doffsim.human_ik import ARM_SPEED, SPINE_SPEED
 from doffsim.ik import JOINT_SPEEDS, ArmIK, Stall
 from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
-from doffsim.ik_qp import solve_ik_velocity
+from doffsim.ik_qp import PostureTask, solve_ik_velocity
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D, HANDS_TO_FACE_RATE_HZ
 from doffsim.optimize import OffsetSpline, OptimizationResult, build_problem, solve_cem
 from doffsim.optimize.rollout import RolloutEvaluator
@@ -341,7 +341,7 @@ class _BodyIK:
                 cost[j] = _POSTURE_COSTS["leg"]
             else:
                 cost[j] = _POSTURE_COSTS["arm"]
-        self.posture = mink.PostureTask(model, cost=cost)
+        self.posture = PostureTask(model, cost=cost)
         self.posture.set_target(q0)
         self.limits = [JointBoxLimit(model, dict(zip(human_names.JOINTS, 2.0 * PERSON_JOINT_SPEEDS,
                                                      strict=True)))]
@@ -450,7 +450,7 @@ class _CarryIK:
         self.tasks = {arm: mink.FrameTask(robot_names.tool_site(arm), "site", position_cost=1.0,
                                           orientation_cost=1.0, lm_damping=1.0)
                       for arm in robot_names.ARMS}
-        self.posture = mink.PostureTask(model, cost=1e-3)
+        self.posture = PostureTask(model, cost=1e-3)
 
         def geoms(bodies: set[int]) -> list[int]:
             return [g for g in range(model.ngeom)
@@ -564,9 +564,8 @@ class _Robot:
         self.q_human0, self.q_human_end = q_human0, q_human_end
         self.carry_ik = _CarryIK(ik)
 
-    def plan(self, stance: Stance, q_init: Mapping[str, np.ndarray],
-             always_carry: bool = False) -> _RobotPlan:
-        """The hold, the approach and (if the approach is clear, or always) the carry."""
+    def plan(self, stance: Stance, q_init: Mapping[str, np.ndarray]) -> _RobotPlan:
+        """The hold, the approach and, if the approach is clear, the carry."""
         ik, arms = self.ik, self.arms
         model, handle = build_scene(self.anthropometry, stance, ppe=self.task, tools=self.tools)
         data = mujoco.MjData(model)
@@ -587,29 +586,52 @@ class _Robot:
         check = PathCheck(model, handle, arms)
         intrusion = check(approach, self.q_human0, with_item=True,
                           at_grasp=(0, grasp_touch_frames(self.dt)))
-        placement, carry_error = None, 0.0
-        if intrusion == 0.0 or always_carry:
-            # The held part keeps clear of the person where they end up.
-            lead = arms[-1]
-            T_world_lead = ik.tool_pose(lead, q_hold[lead])
-            item = held_item(*item_points, T_world_lead)
-            out = mujoco.MjData(model)
-            out.qpos[:] = data.qpos
-            out.qpos[handle.human.qpos] = self.q_human_end
-            mujoco.mj_kinematics(model, out)
-            person = person_capsules(model, out)
-            placement, carry_error = self._carry(
-                stance, q_hold, q_robot_hold, lambda T: item_clearance(item, person, T))
-            # The carry leaves the grasp: its first frames are within GRASP_TOUCH of it.
-            cols = _robot_columns(lead)
-            near = next((k for k, q in enumerate(placement) if np.linalg.norm(
-                ik.tool_pose(lead, q[cols])[:3, 3] - T_world_lead[:3, 3]) > GRASP_TOUCH),
-                len(placement))
-            intrusion = max(intrusion, check(placement, self.q_human_end, with_item=False,
-                                             at_grasp=(near, 0)))
+        robot = _RobotPlan(stance, T_world_part, item_points, q_robot_hold, approach, None,
+                           hold_error, 0.0, intrusion)
+        if intrusion == 0.0:
+            robot = self.with_carry(robot, (model, handle, data, check))
         check.close()
-        return _RobotPlan(stance, T_world_part, item_points, q_robot_hold, approach, placement,
-                          hold_error, carry_error, intrusion)
+        return robot
+
+    def with_carry(self, robot: _RobotPlan, scene: tuple | None = None) -> _RobotPlan:
+        """``robot`` (a :meth:`plan` without its carry) with the carry planned and counted.
+
+        Args:
+            robot: The plan; its hold and approach are kept as they are.
+            scene: ``(model, handle, data, check)`` of its stance, as
+                :meth:`plan` built them (None: built anew, the same).
+        """
+        ik, arms = self.ik, self.arms
+        if scene is None:
+            model, handle = build_scene(self.anthropometry, robot.stance, ppe=self.task,
+                                        tools=self.tools)
+            data = mujoco.MjData(model)
+            handle.reset(model, data)
+            check = PathCheck(model, handle, arms)
+        else:
+            model, handle, data, check = scene
+        q_hold = {arm: robot.q_robot_hold[_robot_columns(arm)] for arm in arms}
+        # The held part keeps clear of the person where they end up.
+        lead = arms[-1]
+        T_world_lead = ik.tool_pose(lead, q_hold[lead])
+        item = held_item(*robot.item_points, T_world_lead)
+        out = mujoco.MjData(model)
+        out.qpos[:] = data.qpos
+        out.qpos[handle.human.qpos] = self.q_human_end
+        mujoco.mj_kinematics(model, out)
+        person = person_capsules(model, out)
+        placement, carry_error = self._carry(
+            robot.stance, q_hold, robot.q_robot_hold, lambda T: item_clearance(item, person, T))
+        # The carry leaves the grasp: its first frames are within GRASP_TOUCH of it.
+        cols = _robot_columns(lead)
+        near = next((k for k, q in enumerate(placement) if np.linalg.norm(
+            ik.tool_pose(lead, q[cols])[:3, 3] - T_world_lead[:3, 3]) > GRASP_TOUCH),
+            len(placement))
+        intrusion = max(robot.intrusion, check(placement, self.q_human_end, with_item=False,
+                                               at_grasp=(near, 0)))
+        if scene is None:
+            check.close()
+        return robot._replace(placement=placement, carry_error=carry_error, intrusion=intrusion)
 
     def _carry(self, stance: Stance, q_hold: Mapping[str, np.ndarray],
                q_robot_hold: np.ndarray, clearance) -> tuple[np.ndarray, float]:
@@ -784,7 +806,7 @@ def build_support(
         if tried[-1][0].intrusion == 0.0:
             break
     # The first clear stance, else the least intruding, carry included.
-    robot = _least_intruding(tried, lambda r, q: planner.plan(r.stance, q, always_carry=True))
+    robot = _least_intruding(tried, lambda r, _q: planner.with_carry(r))
     stance = robot.stance
     T_world_stance = stance_to_world(stance)
 
