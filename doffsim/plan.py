@@ -53,8 +53,11 @@ class Plan:
         costs: The optimiser's cost terms (raw) and ``"total"``.
         scores: Scores of the executed plan: ``"E_reba"``, ``"E_rula"``
             [score·s], ``"lambda"`` [m·frame], ``"MS"``, ``"S"`` (eq. 5.19).
-        feasible: The stance search found a stance where every waypoint is
-            reachable (False: a closest fit).
+        feasible: The planned path passed its pipeline's checks before
+            execution (a stance where every waypoint is reachable, not a
+            closest fit; within the IK tolerances and Baxter's joint speeds;
+            the robot's paths clear of the person and of its own links, as
+            each pipeline documents).
         safety: The executed plan's safety report, flattened:
             ``"min_clearance:<region>"`` [m], ``"peak_force:<region>"`` [N],
             ``"max_tool_speed_near_head"`` [m/s], ``"safe"`` (1.0 or 0.0).

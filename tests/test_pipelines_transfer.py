@@ -1,6 +1,7 @@
 """The transfer pipeline end to end: build, solve, plan, execute in full physics, score."""
 
 import itertools
+import math
 
 import mujoco
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 from doffsim import geometry
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
+from doffsim.pipelines.approach import PathCheck
 from doffsim.pipelines.evaluate import evaluated
 from doffsim.pipelines.execute import execute_plan
 from doffsim.pipelines.retime import TOOL_SPEED
@@ -20,7 +22,10 @@ from doffsim.pipelines.transfer import (
     transfer_plan,
 )
 from doffsim.process import process_demonstration
+from doffsim.robot import names as robot_names
 from doffsim.safety import REGIONS
+from doffsim.scene import TASK_TOOLS, build_scene
+from doffsim.stance import Stance
 from doffsim.stance_search import StanceGrid
 
 #: A small grid around the stances the default search picks (keeps the test short).
@@ -70,6 +75,38 @@ def test_plan_removes_the_goggles_without_pushing_into_the_person(goggles):
     assert actions == [("robot/right", "grasp"), ("robot/right", "release")]
     # The left arm (not used) stays at home.
     assert np.ptp(plan.arm_qpos("left"), axis=0).max() < 1e-12
+
+
+def test_the_plan_keeps_baxters_joint_speeds_after_the_optimiser(goggles):
+    # The offsets may speed a joint up; the plan is slowed down again there.
+    setup, solution, plan, _ = goggles
+    dt = float(setup.times[1] - setup.times[0])
+    speed = np.abs(np.diff(plan.robot_qpos, axis=0)) / dt / np.tile(JOINT_SPEED_LIMITS, 2)
+    assert speed.max() <= 1.0 + 1e-9
+    # Same path: the plan ends where the optimised trajectory ends.
+    np.testing.assert_allclose(plan.arm_qpos("right")[-1], solution.q_robot[-1], atol=1e-12)
+    assert plan.times.size >= setup.times.size
+
+
+def test_a_path_check_of_the_robots_own_links_leaves_the_person_out():
+    subject = subject_from_name("p50-female")
+    model, handle = build_scene(subject.anthropometry, Stance(0.9, 0.0, math.pi), ppe="goggles",
+                                tools=dict(TASK_TOOLS["goggles"]))
+    check = PathCheck(model, handle, ("right",))
+    q_human = handle.home_qpos[handle.human.qpos]
+    s0 = {"left": robot_names.arm_joints("left")[0], "right": robot_names.arm_joints("right")[0]}
+    assert s0["left"].endswith("s0") and s0["right"].endswith("s0")
+
+    def crossed(angle):  # both arms straight, swung in toward each other [rad]
+        q = np.zeros((1, 14))
+        q[0, 0], q[0, 7] = -angle, angle
+        return q
+
+    # 0.8 rad: the arms reach into the person but clear each other; 1.0 rad: they cross.
+    assert check(crossed(0.8), q_human, with_item=False) > 0.0
+    assert check(crossed(0.8), q_human, with_item=False, person=False) == 0.0
+    assert check(crossed(1.0), q_human, with_item=False, person=False) > 0.01  # [m]
+    check.close()
 
 
 def test_executed_plan_is_scored_with_a_safety_report(goggles):

@@ -171,7 +171,7 @@ class PathCheck:
         self.model.geom_margin[:] = self.margin
 
     def __call__(self, rows: np.ndarray, q_human: np.ndarray, with_item: bool,
-                 at_grasp: tuple[int, int] = (0, 0)) -> float:
+                 at_grasp: tuple[int, int] = (0, 0), person: bool = True) -> float:
         """Deepest intrusion into the clearances along robot joint rows (k, 14) [m].
 
         Args:
@@ -181,6 +181,9 @@ class PathCheck:
             at_grasp: How many first and last rows are within
                 :data:`GRASP_TOUCH` of the grasp: there the tools need no gap
                 from the person, only to stay out of them.
+            person: Count the clearances from the person (False: only the
+                robot's own links, e.g. along a path whose closeness to the
+                person the execution's safety monitor measures).
         """
         model, data, handle = self.model, self.data, self.handle
         robot, human, item, tool = self.robot, self.human, self.item, self.tool
@@ -203,8 +206,9 @@ class PathCheck:
             by_tool = (r1 & tool[g1]) | (r2 & tool[g2])
             need = np.full(k, -np.inf)
             need[r1 & r2] = SELF_GAP
-            person = (r1 & human[g2]) | (r2 & human[g1])
-            need[person] = np.where(by_tool[person], tool_gap, PATH_CLEARANCE)
+            if person:
+                near = (r1 & human[g2]) | (r2 & human[g1])
+                need[near] = np.where(by_tool[near], tool_gap, PATH_CLEARANCE)
             if with_item:
                 touch = (r1 & item[g2]) | (r2 & item[g1])
                 need[touch] = np.where(by_tool[touch], TOOL_ITEM_GAP, PATH_CLEARANCE)

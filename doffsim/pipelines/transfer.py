@@ -828,6 +828,22 @@ def _closed(setup: TransferSetup, q: np.ndarray) -> np.ndarray:
     return out
 
 
+def _self_intrusion(setup: TransferSetup, rows: np.ndarray) -> float:
+    """How far the robot's links come inside :data:`SELF_GAP` of each other along rows (k, 14) [m].
+
+    Its closeness to the person along the removal is the execution's to
+    measure (the safety monitor); the monitor does not look at the robot's
+    own links.
+    """
+    model, handle = build_scene(setup.demo.subject.anthropometry, setup.stance, ppe=setup.task,
+                                tools=dict(TASK_TOOLS[setup.task]))
+    check = PathCheck(model, handle, setup.arms)
+    try:
+        return check(rows, setup.q_human, with_item=False, person=False)
+    finally:
+        check.close()
+
+
 def build_transfer_problem(setup: TransferSetup, evaluator: RolloutEvaluator,
                            knots: int = 8) -> ShootingProblem:
     """The shooting problem of a built transfer, without solving it.
@@ -880,8 +896,11 @@ def transfer_plan(solution: TransferSolution, segment: int = 0) -> Plan:
     """The executable :class:`~doffsim.plan.Plan` of a solved transfer problem.
 
     The robot approaches from home (:mod:`doffsim.pipelines.approach`),
-    grasps, follows the optimised removal and placement, and lets go over its
-    bin; the person holds the neutral posture throughout.
+    grasps, follows the optimised removal and placement (slowed down where
+    the optimiser's offsets would move a joint faster than Baxter can), and
+    lets go over its bin; the person holds the neutral posture throughout.
+    The plan is feasible if the setup was (``TransferSetup.feasible``) and
+    the robot's links keep ``SELF_GAP`` from each other along it.
 
     Args:
         solution: From :func:`solve_transfer`.
@@ -897,6 +916,13 @@ def transfer_plan(solution: TransferSolution, segment: int = 0) -> Plan:
     for a, arm in enumerate(setup.arms):
         column = 0 if arm == "left" else 7
         main[:, column: column + 7] = solution.q_robot[:, 7 * a: 7 * a + 7]
+    # The nominal keeps Baxter's joint speeds; the optimiser's offsets can
+    # make a joint faster (up to 14 times in an apron transfer): slowed down
+    # again there (the person holds still, so only the clock changes).
+    main = interpolate_rows(main, joint_retime_indices(main, dt, np.tile(JOINT_SPEED_LIMITS, 2)))
+    # Nor do the offsets see the robot's own links (a forearm into its
+    # shoulder, an elbow into the screen): such a path is not feasible.
+    self_intrusion = _self_intrusion(setup, main)
     robot = np.concatenate([approach, main[1:]])
     n = robot.shape[0]
     times = np.arange(n) * dt
@@ -911,7 +937,8 @@ def transfer_plan(solution: TransferSolution, segment: int = 0) -> Plan:
         task=setup.task, variant="transfer", subject=setup.demo.subject, stance=setup.stance,
         tools=tools, segment=segment, times=times,
         human_qpos=np.repeat(setup.q_human[None], n, axis=0), robot_qpos=robot,
-        events=tuple(events), costs=solution.costs, feasible=setup.feasible,
+        events=tuple(events), costs=solution.costs,
+        feasible=setup.feasible and self_intrusion == 0.0,
         history=np.array([r.best_cost for r in solution.result.history]),
         opened_ties=setup.opened_ties,
     )
