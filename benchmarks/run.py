@@ -7,7 +7,9 @@ targets for 2 cores in brackets):
     rollout_efficiency        candidate evaluations/s × steps per candidate ÷ raw
                               ``mujoco.rollout`` steps/s, same planning model and threads [≥ 0.7]
     stance_search_speedup     brute-force exact IK time ÷ doffsim's map-pruned search, full
-                              default grid, 60-waypoint goggles transfer [≥ 50]
+                              default grid, the goggles transfer's removal motion at 60
+                              waypoints [≥ 50] (stance_search_full_transfer_*: the whole
+                              demonstrated transfer, out of reach at every stance)
     stance_search_agreement   fraction of stances with the same status [≥ 0.99]
     plan_seconds_median       demonstration → chosen plan (``doffsim plan`` defaults: the
                               variants in parallel processes), median over the items with a

@@ -1,11 +1,14 @@
 """Stance search (eq. 5.10): doffsim's map-pruned search against brute-force exact IK.
 
-Prints `name: value` lines. The headline motion is the goggles transfer of
-the scripted p50-female demonstration (face → over the head → down to the
-bin), resampled to 60 waypoints, on the full default grid (~1180 stances);
-a second motion, the removal phase alone (face → off the head, 60
-waypoints), shows the case where many stances are feasible and exact IK has
-to run on them whatever prunes the rest.
+Prints `name: value` lines. The headline motion is the transfer's removal
+phase of the scripted p50-female goggles demonstration (face → off the
+head, the motion the transfer pipeline searches stances for), resampled to
+60 waypoints, on the full default grid (~1180 stances): many stances are
+feasible there, and exact IK has to run on them whatever prunes the rest.
+The whole demonstrated transfer (face → over the head → down to the
+person's own bin, ``stance_search_full_transfer_*``) is out of Baxter's
+reach at every stance, so there the map prunes everything and its speedup
+measures pruning alone.
 
     stance_search_speedup    brute-force time / doffsim time (same process, same IK object)
     stance_search_agreement  fraction of stances whose status is the same in both
@@ -119,7 +122,7 @@ def figures(plot_dir: Path | None = None, show=show) -> dict:
     )
     grid = default_grid()
     put("stance_search_grid_stances", len(grid))
-    put("stance_search_waypoints", len(next(iter(full.values()))))
+    put("stance_search_waypoints", len(next(iter(removal.values()))))
 
     start = time.perf_counter()
     reach_map = build_reachability_map(tools, arms=tuple(full))
@@ -137,7 +140,7 @@ def figures(plot_dir: Path | None = None, show=show) -> dict:
     ik = ArmIK(tools)
     if plot_dir is not None:
         plot_dir.mkdir(parents=True, exist_ok=True)
-    for name, motion in (("stance_search", full), ("stance_search_removal", removal)):
+    for name, motion in (("stance_search", removal), ("stance_search_full_transfer", full)):
         for key, value in compare(name, motion, grid, tools, reach_map, ik, plot_dir).items():
             put(key, value)
     return results
