@@ -106,8 +106,9 @@ class JointBoxLimit(mink.Limit):
         eye = np.eye(model.nv)[self._rows]
         self._G = np.vstack([eye, -eye])
         self._G.setflags(write=False)
-        self._step_dt = None  # the dt of the cached speed steps
-        self._step = np.empty(0)
+        # The speed steps v dt of all and of the configuration-limited dofs,
+        # cached for the dt they were computed at.
+        self._step_dt = self._step = self._step_cfg = None
 
     def compute_qp_inequalities(self, configuration: mink.Configuration,
                                 dt: float) -> mink.Constraint:
@@ -115,7 +116,6 @@ class JointBoxLimit(mink.Limit):
         if not self._rows.size:
             return mink.Constraint()
         if dt != self._step_dt:
-            # The speed steps v dt of the configuration-limited and the limited dofs.
             step = self._speed * dt
             self._step, self._step_cfg, self._step_dt = step, step[self._cfg], dt
         q = configuration.data.qpos[self._cfg_q]  # read only (mink's ``q`` copies all of it)

@@ -10,9 +10,9 @@ builds the same matrices in the same order (mink's ``_compute_qp_objective``
 and ``_compute_qp_inequalities``) and passes them to ``daqp.solve`` as
 qpsolvers does, so the velocity is the same bit for bit
 (``tests/test_ik.py``). :class:`PostureTask` is mink's posture task with its
-constant (weighted) Jacobian built once instead of every iteration, and
-DAQP's unbounded-row arrays are built once per size: both give the same
-numbers, in about 10 % less time per iteration.
+constant weighted Jacobian built once instead of every iteration: the same
+numbers, and with the joint box's cached speed steps about 10 % less time
+per iteration.
 """
 
 from __future__ import annotations
@@ -27,37 +27,17 @@ from mink.tasks import BaseTask
 from doffsim.errors import DoffsimError
 
 _NO_LOWER = -1e30  # qpsolvers' "no lower bound" for DAQP's two-sided rows
-#: DAQP's "no lower bound" rows and their sense flags, per row count (the
-#: arrays qpsolvers hands it), built once per size and copied per call
-#: (DAQP takes them as writable buffers).
-_FREE_ROWS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-
-
-def _free_rows(n: int) -> tuple[np.ndarray, np.ndarray]:
-    rows = _FREE_ROWS.get(n)
-    if rows is None:
-        rows = _FREE_ROWS[n] = (np.full(n, _NO_LOWER), np.zeros(n, dtype=np.intc))
-    return rows[0].copy(), rows[1].copy()
-
 
 class PostureTask(mink.PostureTask):
     """``mink.PostureTask`` with its constant Jacobian and weighted Jacobian built once.
 
-    mink builds the identity Jacobian (and its cost-weighted copy) anew in
-    every IK iteration; the numbers here are the same, computed once per cost.
+    mink builds the identity Jacobian and its cost-weighted copy anew in
+    every IK iteration; the numbers here are the same, weighted once per cost.
     """
 
     def set_cost(self, cost) -> None:  # noqa: D102 (mink's)
         super().set_cost(cost)
         self._weighted_jacobian = None
-
-    def compute_jacobian(self, configuration: mink.Configuration) -> np.ndarray:  # noqa: D102
-        jacobian = getattr(self, "_jacobian", None)
-        if jacobian is None:
-            jacobian = super().compute_jacobian(configuration)
-            jacobian.setflags(write=False)
-            self._jacobian = jacobian
-        return jacobian
 
     def compute_qp_residual(self, configuration: mink.Configuration):  # noqa: D102
         error = self.compute_error(configuration)
@@ -125,7 +105,9 @@ def solve_ik_velocity(
         G, upper = np.vstack(rows), np.hstack(bounds)
     else:
         G, upper = np.zeros((0, nv)), np.zeros(0)
-    x, _, exitflag, _ = daqp.solve(H, c, G, upper, *_free_rows(upper.size))
+    # np.intc, not ctypes.c_int: numpy converts a ctypes type anew every call.
+    x, _, exitflag, _ = daqp.solve(H, c, G, upper, np.full(upper.size, _NO_LOWER),
+                                   np.zeros(upper.size, dtype=np.intc))
     if exitflag <= 0:
         raise IkSolveError(
             f"the IK step's quadratic program has no solution (DAQP exit flag {exitflag}); "

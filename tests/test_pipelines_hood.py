@@ -14,7 +14,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from doffsim import geometry
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
 from doffsim.handle import PPE_PREFIX
@@ -22,8 +21,8 @@ from doffsim.ik import ArmIK
 from doffsim.pipelines.capsules import body_geoms
 from doffsim.pipelines.departure import (
     ITEM_CLEARANCE,
-    HeldItem,
     geom_points,
+    held_item,
     item_clearance,
     person_capsules,
 )
@@ -63,8 +62,7 @@ def test_the_carried_cape_keeps_clear_of_the_person_who_moved_out(setup):
     ik = ArmIK(tools)
     lead = setup.arms[-1]
     columns = slice(0, 7) if lead == "left" else slice(7, 14)
-    T_tool_world = geometry.inverse(ik.tool_pose(lead, setup.q_robot_hold[columns]))
-    cape_in_tool = HeldItem(points @ T_tool_world[:3, :3].T + T_tool_world[:3, 3], radius)
+    cape_in_tool = held_item(points, radius, ik.tool_pose(lead, setup.q_robot_hold[columns]))
     rows = np.vstack([setup.q_robot_hold, setup.q_placement])[:, columns]
     clearance = item_clearance(cape_in_tool, person, np.array([ik.tool_pose(lead, q)
                                                                for q in rows]))

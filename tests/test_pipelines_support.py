@@ -264,17 +264,17 @@ def test_the_least_intruding_stance_counts_its_carry():
 
     replanned = []
 
-    def replan(robot, q_init):
+    def replan(robot):
         replanned.append(robot.stance)
         return plan(0, 0.03, True)  # [m]
 
-    tried = [(plan(0, 1e-5, False), {}), (plan(1, 1e-3, True), {}), (plan(2, 0.02, False), {})]
+    tried = [plan(0, 1e-5, False), plan(1, 1e-3, True), plan(2, 0.02, False)]
     best = support._least_intruding(tried, replan)
     assert best.stance == Stance(0.9, 0.0, math.pi) and best.intrusion == 1e-3
     assert replanned == [Stance(0.8, 0.0, math.pi)]  # stance 2's bound (20 mm) was never lower
     # Where the replanned carry adds nothing, the first stance stays the least.
-    tried = [(plan(0, 1e-5, False), {}), (plan(1, 1e-3, True), {})]
-    again = support._least_intruding(tried, lambda r, q: r._replace(placement=np.zeros((1, 14))))
+    tried = [plan(0, 1e-5, False), plan(1, 1e-3, True)]
+    again = support._least_intruding(tried, lambda r: r._replace(placement=np.zeros((1, 14))))
     assert again.stance == Stance(0.8, 0.0, math.pi) and again.intrusion == 1e-5
 
 

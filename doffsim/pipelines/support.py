@@ -674,21 +674,20 @@ class _Robot:
         return interpolate_rows(carry, slow)[1:], error
 
 
-def _least_intruding(tried: list, replan) -> _RobotPlan:
+def _least_intruding(tried: list[_RobotPlan], with_carry) -> _RobotPlan:
     """The plan of least intrusion, its carry included, among stances tried.
 
     A stance whose approach intruded was tried without its carry, so its
     intrusion is a lower bound: while the least of them is one of those, its
-    carry is planned (``replan(plan, q_init)``) and counted, until the least
-    is a plan whose carry counts (the first of ties). ``tried`` (pairs of
-    plan and IK seed) is updated in place.
+    carry is planned (``with_carry(plan)``) and counted, until the least is
+    a plan whose carry counts (the first of ties). ``tried`` is updated in
+    place.
     """
     while True:
-        k = min(range(len(tried)), key=lambda k: tried[k][0].intrusion)
-        robot, q_init = tried[k]
-        if robot.placement is not None:
-            return robot
-        tried[k] = (replan(robot, q_init), q_init)
+        k = min(range(len(tried)), key=lambda k: tried[k].intrusion)
+        if tried[k].placement is not None:
+            return tried[k]
+        tried[k] = with_carry(tried[k])
 
 
 def build_support(
@@ -802,11 +801,11 @@ def build_support(
                      q_human0, q_nominal[-1])
     tried = []
     for candidate, q_init in candidates:
-        tried.append((planner.plan(candidate, q_init), q_init))
-        if tried[-1][0].intrusion == 0.0:
+        tried.append(planner.plan(candidate, q_init))
+        if tried[-1].intrusion == 0.0:
             break
     # The first clear stance, else the least intruding, carry included.
-    robot = _least_intruding(tried, lambda r, _q: planner.with_carry(r))
+    robot = _least_intruding(tried, planner.with_carry)
     stance = robot.stance
     T_world_stance = stance_to_world(stance)
 
@@ -828,7 +827,7 @@ def build_support(
         and robot.intrusion == 0.0
         and (search_result is None or bool(search_result.feasible)),
         ik_error=err_p, ik_rotation_error=err_r, path_intrusion=robot.intrusion,
-        stances_tried=tuple(r.stance for r, _ in tried), stance_search=search_result,
+        stances_tried=tuple(r.stance for r in tried), stance_search=search_result,
         opened_ties=ties_opened_before(demo, processed.segment.start_index),
     )
 
