@@ -1,5 +1,6 @@
 """The transfer pipeline end to end: build, solve, plan, execute in full physics, score."""
 
+import dataclasses
 import itertools
 import math
 
@@ -86,6 +87,36 @@ def test_the_plan_keeps_baxters_joint_speeds_after_the_optimiser(goggles):
     # Same path: the plan ends where the optimised trajectory ends.
     np.testing.assert_allclose(plan.arm_qpos("right")[-1], solution.q_robot[-1], atol=1e-12)
     assert plan.times.size >= setup.times.size
+
+
+def test_a_too_fast_optimised_path_is_slowed_down_and_kept(goggles):
+    # An optimised path with a 0.3 rad step of the right shoulder in one frame
+    # (10 times its speed limit): the plan slows down there, the path stays.
+    setup, solution, plan, _ = goggles
+    dt = float(setup.times[1] - setup.times[0])
+    q = np.array(solution.q_robot)
+    k = setup.times.size // 2
+    q[k:, 0] += 0.3  # [rad]
+    fast = dataclasses.replace(solution, q_robot=q)
+    assert (np.abs(np.diff(q, axis=0)) / dt / JOINT_SPEED_LIMITS).max() > 5.0
+    slowed = transfer_plan(fast)
+    speed = np.abs(np.diff(slowed.robot_qpos, axis=0)) / dt / np.tile(JOINT_SPEED_LIMITS, 2)
+    assert speed.max() <= 1.0 + 1e-9
+    steps = round(0.3 / (JOINT_SPEED_LIMITS[0] * dt))  # frames the step needs at the limit
+    assert slowed.times.size >= plan.times.size + steps - 1
+    np.testing.assert_allclose(slowed.arm_qpos("right")[-1], q[-1], atol=1e-12)
+
+
+def test_a_path_into_the_robots_own_links_is_not_feasible(goggles):
+    # Over the second half the right arm swung in (s0 = 1 rad) with its
+    # elbow folded (e1 = 2.5 rad): the forearm meets the upper shoulder, 8 cm
+    # inside SELF_GAP, which only this check sees.
+    setup, solution, plan, _ = goggles
+    assert setup.feasible and plan.feasible and setup.arms == ("right",)
+    q = np.array(solution.q_robot)
+    q[setup.times.size // 2:] = [1.0, 0.0, 0.0, 2.5, 0.0, 0.0, 0.0]  # [rad]
+    assert robot_names.arm_joints("right")[3].endswith("e1")
+    assert not transfer_plan(dataclasses.replace(solution, q_robot=q)).feasible
 
 
 def test_a_path_check_of_the_robots_own_links_leaves_the_person_out():
