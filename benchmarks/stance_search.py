@@ -13,6 +13,10 @@ measures pruning alone.
     stance_search_speedup    brute-force time / doffsim time (same process, same IK object)
     stance_search_agreement  fraction of stances whose status is the same in both
 
+doffsim's search tracks the chains of all stances the map lets through at
+once (doffsim.ik_batch, from stance_search.BATCH_MIN_STANCES on: here); the
+brute force solves them one by one with ArmIK.
+
 The reachability map is built once and cached (its build time is printed
 separately, not counted in the search). doffsim's time is the best of
 three runs, the brute force runs once between them. Nothing here is a
@@ -90,6 +94,11 @@ def compare(name: str, targets, grid, tools, reach_map, ik, plot_dir: Path | Non
         # The map must never reject a stance exact IK accepts.
         f"{name}_map_false_rejections": int(np.sum(fast.pruned & (slow.status == FEASIBLE))),
         f"{name}_feasible_stances": int(np.sum(slow.status == FEASIBLE)),
+        # Batched chains are ArmIK's up to (amplified) rounding: the largest joint difference [rad].
+        f"{name}_max_joint_difference": max((float(np.abs(
+            fast.trajectories[s][arm].q - slow.trajectories[s][arm].q).max())
+            for s in fast.indices(FEASIBLE) if s in slow.trajectories
+            for arm in fast.trajectories[s]), default=0.0),
         f"{name}_statuses_brute_force": dict(sorted(
             collections.Counter(str(s) for s in slow.status).items())),
         f"{name}_statuses_doffsim": dict(sorted(

@@ -91,6 +91,9 @@ class IkResult(NamedTuple):
 
 
 _SOLVES: OrderedDict[tuple, IkResult] = OrderedDict()
+#: doffsim.ik_batch's first-waypoint solves: (tools, arm, target, budget) ->
+#: (q, converged, iterations); kept apart from ArmIK's (equal up to rounding only).
+_BATCH_SOLVES: OrderedDict[tuple, tuple[np.ndarray, int, int]] = OrderedDict()
 
 
 class Stall:
@@ -112,6 +115,7 @@ class Stall:
 def clear_solve_cache() -> None:
     """Forgets the remembered solves (for timing IK from cold, as the benchmarks do)."""
     _SOLVES.clear()
+    _BATCH_SOLVES.clear()
 
 
 class ArmIK:
@@ -252,6 +256,23 @@ class ArmIK:
             rot_err,
             max_iterations,
         )
+
+    def velocity(self, arm: str, qpos: np.ndarray, T_world_target: np.ndarray,
+                 qpos_posture: np.ndarray) -> np.ndarray:
+        """The velocity (nv,) of one iteration of :meth:`solve` [rad/s]: its mink step.
+
+        Args:
+            arm: The arm whose tool goes to the target.
+            qpos: The robot's configuration (nq,) [rad].
+            T_world_target: Target pose of the tool site (4, 4).
+            qpos_posture: The posture task's target (nq,), the solve's start [rad].
+        """
+        self.configuration.update(qpos)
+        task = self._tasks[self._check(arm)]
+        task.set_target(mink.SE3.from_matrix(T_world_target))
+        self._posture.set_target(qpos_posture)
+        return solve_ik_velocity(self.configuration, [task, self._posture], IK_DT, IK_DAMPING,
+                                 self._limits)
 
     def solve_pair(
         self,

@@ -33,6 +33,11 @@ Build (:func:`transfer_targets`, :class:`StanceGrid`,
    previous solution; a stance fails at its first waypoint without a
    solution (and, for two arms, at the first arm that fails). A stance is
    **feasible** when every waypoint of every arm the task uses converges.
+   With many stances (:data:`BATCH_MIN_STANCES`) :func:`search_stances`
+   tracks all the surviving stances' chains at once
+   (:class:`doffsim.ik_batch.BatchArmIK`: the same iterations, the QPs solved
+   side by side; equal to ArmIK's solves up to rounding, see that module);
+   the brute force solves them one by one with ArmIK.
    ArmIK is local: from home it misses some reachable first waypoints (an
    arm stuck at a joint limit). ``extra_seeds=k`` retries a failed chain
    from the k configurations of a fixed seed library whose tool poses are
@@ -76,6 +81,7 @@ from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.handle import PPE_PREFIX, SceneHandle
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.ik import POSITION_TOLERANCE, ROTATION_TOLERANCE, ArmIK
+from doffsim.ik_batch import BatchArmIK
 from doffsim.metrics.manipulability import manipulability_sum
 from doffsim.process import ProcessedSegment, invert_transforms
 from doffsim.reachability import (
@@ -134,6 +140,14 @@ DLS_MAX_STEP = 0.2
 SEED_LIBRARY_SIZE = 256
 SEED_LIBRARY_SEED = 0
 SEED_ANGLE_WEIGHT = 0.2
+#: search_stances tracks the chains of this many stances or more at once
+#: (doffsim.ik_batch), fewer one after the other. Batching pays with many
+#: chains: the goggles removal on the full default grid (950 stances past the
+#: map, benchmarks/stance_search.py) took 18 s batched against 39 s one by
+#: one, while on the planner's 90-stance grid the batched search took 3.0 s
+#: against the brute force's 4.1 s for the goggles and 4.6 s against 3.8 s
+#: for the apron, map pruning included.
+BATCH_MIN_STANCES = 200
 #: Relative score difference below which two stances tie.
 SCORE_TIE = 1e-9
 
@@ -530,6 +544,7 @@ class _Solver:
         self.solves = 0
         self.iterations = 0
         self._memo: dict[tuple[int, str, int, int], object] = {}
+        self._batch: dict[str, BatchArmIK] = {}
         self._library = {}
         if extra_seeds:
             for arm, kin in kinematics.items():
@@ -566,16 +581,35 @@ class _Solver:
                 break
         return result
 
-    def chain(self, stance: int, arm: str, T: np.ndarray) -> _Chain:
+    def track(self, arm: str, T: np.ndarray) -> list[_Chain]:
+        """The chains from home along m paths T (m, n, 4, 4), at once (:mod:`doffsim.ik_batch`)."""
+        if arm not in self._batch:
+            self._batch[arm] = BatchArmIK(self.ik, arm)
+        batch = self._batch[arm].track(T, self.max_iterations, self.tracking_iterations)
+        self.solves += batch.solves
+        self.iterations += batch.iterations
+        chains = []
+        for k, failed in enumerate(batch.failed):
+            end = T.shape[1] if failed < 0 else int(failed) + 1
+            chains.append(_Chain(bool(failed < 0), batch.q[k, :end],
+                                 batch.position_error[k, :end], batch.rotation_error[k, :end],
+                                 int(failed)))
+        return chains
+
+    def chain(self, stance: int, arm: str, T: np.ndarray, home: _Chain | None = None) -> _Chain:
         """Tracks the waypoints T (n, 4, 4), stopping at the first failure.
 
         From each seed in turn (home first) whose first-waypoint solve
         converges; returns the first chain that reaches the end, else the one
-        that got furthest (the earliest seed among equals).
+        that got furthest (the earliest seed among equals). ``home``: the
+        chain from home, if it was tracked already (:meth:`track`).
         """
         best = None
         for k, q0 in enumerate(self.seeds(arm, T[0])):
-            chain = self._track(arm, T, self.start(stance, arm, 0, T[0], k, q0))
+            if k == 0 and home is not None:
+                chain = home
+            else:
+                chain = self._track(arm, T, self.start(stance, arm, 0, T[0], k, q0))
             if chain.ok:
                 return chain
             if best is None or chain.failed > best.failed:
@@ -693,6 +727,7 @@ def _search(
     closest_fits: bool,
     reference: Stance | None,
     extra_seeds: int,
+    batched: bool | None,
 ) -> StanceSearchResult:
     if not isinstance(grid, StanceGrid):
         raise InvalidValueError(f"grid must be a StanceGrid; got {type(grid).__name__}")
@@ -739,13 +774,24 @@ def _search(
     first_failure[pruned] = np.argmin(all_reach[pruned], axis=1)
     solver = _Solver(ik, kin, max_iterations, tracking_iterations, extra_seeds)
 
-    for s in np.flatnonzero(~pruned):
-        chains = {}
-        for arm in arms:
-            chain = solver.chain(int(s), arm, T_world[arm][s])
-            chains[arm] = chain
-            if not chain.ok:
-                break
+    survivors = np.flatnonzero(~pruned)
+    if batched is None:
+        batched = survivors.size >= BATCH_MIN_STANCES
+    tracked = {int(s): {} for s in survivors}
+    remaining = survivors
+    for arm in arms:  # every arm's chains, the next arm only where the last one got through
+        if batched and remaining.size:
+            homes = solver.track(arm, T_world[arm][remaining])
+        for k, s in enumerate(remaining):
+            s = int(s)
+            if batched:
+                chain = solver.chain(s, arm, T_world[arm][s], home=homes[k])
+            else:
+                chain = solver.chain(s, arm, T_world[arm][s])
+            tracked[s][arm] = chain
+        remaining = np.array([s for s in remaining if tracked[int(s)][arm].ok], dtype=np.int64)
+    for s in survivors:
+        chains = tracked[int(s)]
         pos_err[s] = max(float(c.position_error.max()) for c in chains.values())
         rot_err[s] = max(float(c.rotation_error.max()) for c in chains.values())
         failed = [c.failed for c in chains.values() if not c.ok]
@@ -862,6 +908,7 @@ def search_stances(
     closest_fits: bool = True,
     reference: Stance | None = None,
     extra_seeds: int = 0,
+    batched: bool | None = None,
 ) -> StanceSearchResult:
     """Searches a stance grid for stances at which the robot can follow a transfer motion.
 
@@ -884,6 +931,11 @@ def search_stances(
             (:func:`seed_library`, the nearest to the first waypoint) when
             the chain from home fails, and for the closest-fit endpoint checks;
             0 (default): home only.
+        batched: Track the chains from home of all stances the map lets
+            through at once (:class:`doffsim.ik_batch.BatchArmIK`, equal to
+            ArmIK's solves up to rounding) or one stance after the other
+            with ArmIK; default: at once from :data:`BATCH_MIN_STANCES`
+            stances on.
 
     Returns:
         The :class:`StanceSearchResult`.
@@ -906,6 +958,7 @@ def search_stances(
         closest_fits,
         reference,
         extra_seeds,
+        batched,
     )
 
 
@@ -937,6 +990,7 @@ def search_stances_brute_force(
         closest_fits,
         reference,
         extra_seeds,
+        False,
     )
 
 

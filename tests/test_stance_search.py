@@ -24,6 +24,7 @@ from doffsim.robot import names
 from doffsim.scene import TASK_TOOLS, build_scene
 from doffsim.stance import Stance, stance_to_world
 from doffsim.stance_search import (
+    BATCH_MIN_STANCES,
     CLOSEST_FIT,
     FEASIBLE,
     UNREACHABLE,
@@ -317,14 +318,22 @@ def test_goggles_search_agrees_with_brute_force(goggles, goggles_targets, goggle
     targets = resample_waypoints(removal, 8)
     grid = _small_grid()
     budget = {"max_iterations": 150, "tracking_iterations": 50}  # the same oracle for both
-    fast = search_stances(targets, grid, GOGGLES_TOOLS, goggles_map, ik=goggles_ik, **budget)
+    fast = search_stances(targets, grid, GOGGLES_TOOLS, goggles_map, ik=goggles_ik,
+                          batched=True, **budget)
     slow = search_stances_brute_force(targets, grid, GOGGLES_TOOLS, ik=goggles_ik, **budget)
+    # A small grid is searched one stance after the other: ArmIK's numbers exactly.
+    auto = search_stances(targets, grid, GOGGLES_TOOLS, goggles_map, ik=goggles_ik, **budget)
+    assert len(grid) < BATCH_MIN_STANCES
+    for s in auto.indices(FEASIBLE):
+        np.testing.assert_array_equal(auto.trajectories[s]["right"].q,
+                                      slow.trajectories[s]["right"].q)
     assert FEASIBLE in set(slow.status) and UNREACHABLE in set(slow.status)
     assert (fast.status == slow.status).mean() >= 0.99
     assert fast.ik_iterations <= slow.ik_iterations
+    # The same iterations (doffsim.ik_batch), the QPs solved apart: equal up to rounding.
     for s in fast.indices(FEASIBLE):
-        np.testing.assert_array_equal(
-            fast.trajectories[s]["right"].q, slow.trajectories[s]["right"].q
+        np.testing.assert_allclose(
+            fast.trajectories[s]["right"].q, slow.trajectories[s]["right"].q, rtol=0, atol=1e-8
         )
     assert fast.feasible == slow.feasible and fast.chosen == slow.chosen
     if fast.feasible:

@@ -1,0 +1,572 @@
+"""ArmIK's solves of one arm along many paths at once (the stance search's exact chains).
+
+:class:`doffsim.stance_search` tracks one motion from hundreds of stances:
+per stance, :meth:`ArmIK.solve` at the first waypoint from home, then at
+each next waypoint from the previous solution, until the first waypoint
+that does not converge. :class:`BatchArmIK` runs all those chains side by
+side. Every round, each unfinished chain takes one iteration of its own
+current solve (its own waypoint, iteration budget, stall window and
+posture target), and the iterations of all chains are one set of numpy
+operations.
+
+The iteration is ArmIK's (:meth:`doffsim.ik.ArmIK._solve`), term for term:
+mink's frame task (error ``e = log(T_tool⁻¹ T_target)``, Jacobian
+``−Jl⁻¹(e) J_body``, Levenberg-Marquardt weight ``|e|²``), the posture task
+toward the solve's start, ``IK_DAMPING``, and the joint box of
+:class:`doffsim.ik_limits.JointBoxLimit` (joint ranges and speeds). Without
+self-collision rows that quadratic program is a box QP, solved exactly
+(:func:`doffsim.box_qp.solve_box_qp`). The collision limit adds rows only
+for geom pairs within its detection distance: :class:`ClearanceBound`
+culls the pairs that surely are not (in batch), ``mj_geomDistance`` measures
+the rest as the limit does (:meth:`BatchArmIK.collision_rows`), and a chain
+whose box optimum breaks one of its rows solves the QP with them (DAQP, as
+mink; over every degree of freedom when a pair involves the other arm). A
+pair with a gripper finger of the moving arm, or a chain whose other arm
+was moved by such a QP, takes ArmIK's own mink step
+(:meth:`doffsim.ik.ArmIK.velocity`).
+
+So each chain follows ArmIK's iterates up to rounding, which an arm
+sliding along the torso with a capsule parallel to a box face can amplify
+(the witness points are ill-conditioned there): on the goggles removal over
+the full default grid (``benchmarks/stance_search.py``) 337 of the 343
+feasible stances' joints agree with ArmIK's to 1e-8 rad and all to 4e-6 rad,
+with the same verdict at every stance (``tests/test_ik_batch.py`` compares
+chains).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import daqp
+import mujoco
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from doffsim.box_qp import solve_box_qp
+from doffsim.handle import descends
+from doffsim.ik import _BATCH_SOLVES as _FIRST
+from doffsim.ik import (
+    IK_DAMPING,
+    IK_DT,
+    JOINT_SPEEDS,
+    POSITION_TOLERANCE,
+    ROTATION_TOLERANCE,
+    SOLVE_CACHE_SIZE,
+    STALL_PROGRESS,
+    STALL_ROTATION_WEIGHT,
+    STALL_WINDOW,
+    ArmIK,
+)
+from doffsim.ik_clearance import ClearanceBound
+from doffsim.robot import names
+
+#: mink's ConfigurationLimit gain (JointBoxLimit's default).
+_LIMIT_GAIN = 0.95
+_POSTURE_COST = 1e-3  # ArmIK's posture task
+_EPS = np.finfo(np.float64).eps
+
+
+class ChainBatch(NamedTuple):
+    """Chains of solves along m paths of n waypoints.
+
+    Attributes:
+        q: Joint angles (m, n, 7) [rad]; waypoints after a chain's end are NaN.
+        position_error: Position error of each solve (m, n) [m] (NaN after the end).
+        rotation_error: Rotation error (m, n) [rad] (NaN after the end).
+        failed: First waypoint that did not converge (m,), −1 if none.
+        solves: Solves run.
+        iterations: IK iterations run.
+    """
+
+    q: np.ndarray
+    position_error: np.ndarray
+    rotation_error: np.ndarray
+    failed: np.ndarray
+    solves: int
+    iterations: int
+
+
+def _quat_matrix(quat: np.ndarray) -> np.ndarray:
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, np.asarray(quat, dtype=np.float64))
+    return R.reshape(3, 3)
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """(m, 3, 3) cross-product matrices of v (m, 3)."""
+    S = np.zeros((*v.shape[:-1], 3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return S
+
+
+def frame_errors(R_tool: np.ndarray, p_tool: np.ndarray, R_target: np.ndarray,
+                 p_target: np.ndarray) -> np.ndarray:
+    """Mink's frame task errors ``log(T_tool⁻¹ T_target)`` (m, 6): [v, ω] in the tool frame."""
+    R_bt = R_tool.transpose(0, 2, 1) @ R_target
+    p_bt = np.einsum("mji,mj->mi", R_tool, p_target - p_tool)
+    omega = Rotation.from_matrix(R_bt).as_rotvec()
+    t2 = np.einsum("mi,mi->m", omega, omega)
+    theta = np.sqrt(t2)
+    W = _skew(omega)
+    W2 = W @ W
+    small = t2 < _EPS
+    half = 0.5 * np.where(small, 1.0, theta)
+    k = np.where(small, 1.0 / 12.0,
+                 (1.0 - half * np.cos(half) / np.sin(half)) / np.where(small, 1.0, t2))
+    Vinv = np.eye(3) - 0.5 * W + k[:, None, None] * W2
+    return np.concatenate([np.einsum("mij,mj->mi", Vinv, p_bt), omega], axis=1)
+
+
+def _ljacinv_se3(e: np.ndarray) -> np.ndarray:
+    """Mink's ``SE3.ljacinv`` (m, 6, 6) at tangents e (m, 6) = [v, ω]."""
+    v, w = e[:, :3], e[:, 3:]
+    t2 = np.einsum("mi,mi->m", w, w)
+    theta = np.sqrt(t2)
+    small = t2 < _EPS
+    ts = np.where(small, 1.0, theta)
+    t2s = np.where(small, 1.0, t2)
+    t4 = t2s * t2s
+    s, c = np.sin(ts), np.cos(ts)
+    beta = np.where(small, (1.0 / 12.0) * (1.0 + t2 / 60.0 * (1.0 + t2 / 42.0 * (1.0 + t2 / 40.0))),
+                    (1.0 - ts * s / (2.0 * (1.0 - c))) / t2s)
+    Wk = _skew(w)
+    Jinv = np.eye(3) - 0.5 * Wk + beta[:, None, None] * (Wk @ Wk)
+    B = np.where(small, 1.0 / 6.0 + t2 / 120.0, (ts - s) / (t2s * ts))
+    C = np.where(small, -1.0 / 24.0 + t2 / 720.0, (1.0 - 0.5 * t2s - c) / t4)
+    D = np.where(small, -1.0 / 60.0, (2.0 * ts - 3.0 * s + ts * c) / (2.0 * t4 * ts))
+    V = _skew(v)
+    VW = V @ Wk
+    WV = VW.transpose(0, 2, 1)
+    WVW = WV @ Wk
+    VWW = VW @ Wk
+    Q = (0.5 * V + B[:, None, None] * (WV + VW + WVW)
+         - C[:, None, None] * (VWW - VWW.transpose(0, 2, 1) - 3.0 * WVW)
+         + D[:, None, None] * (WVW @ Wk + Wk @ WVW))
+    out = np.zeros((e.shape[0], 6, 6))
+    out[:, :3, :3] = Jinv
+    out[:, :3, 3:] = -Jinv @ Q @ Jinv
+    out[:, 3:, 3:] = Jinv
+    return out
+
+
+_CLEARANCE: dict[tuple, ClearanceBound] = {}
+
+
+
+def _clearance(ik: ArmIK, arm: str, bodies: list[int]) -> ClearanceBound:
+    """The collision pair culling of one arm of an ArmIK's model (built once per tools and arm)."""
+    key = (ik._key, arm)
+    if key not in _CLEARANCE:
+        limit = ik._limits[1]
+        _CLEARANCE[key] = ClearanceBound(
+            ik.model, ik.home, bodies, [(int(a), int(b)) for a, b in limit.geom_id_pairs],
+            limit.collision_detection_distance)
+    return _CLEARANCE[key]
+
+
+class BatchArmIK:
+    """ArmIK's single-arm solves, batched over targets (the other arm at home).
+
+    Args:
+        ik: The ArmIK whose model, limits and home this runs.
+        arm: The arm that moves.
+    """
+
+    def __init__(self, ik: ArmIK, arm: str) -> None:
+        ik._check(arm)
+        self.ik, self.arm = ik, arm
+        model = ik.model
+        root = model.body(f"{arm}_upper_shoulder").id
+        bodies = [b for b in range(model.nbody) if descends(model, b, root)]
+        self._bodies = bodies
+        slot = {b: k for k, b in enumerate(bodies)}
+        self._parent = [slot.get(int(model.body_parentid[b]), -1) for b in bodies]
+        data = mujoco.MjData(model)
+        data.qpos[:] = ik.home
+        mujoco.mj_kinematics(model, data)
+        top = int(model.body_parentid[root])
+        self._R_top, self._p_top = data.xmat[top].reshape(3, 3).copy(), data.xpos[top].copy()
+        joints = names.arm_joints(arm)
+        self._qadr = np.array([model.joint(j).qposadr[0] for j in joints])
+        self._dofs = np.array([model.joint(j).dofadr[0] for j in joints])
+        self._local = []  # per body: (pos, R, joint index or -1, axis, anchor, ref)
+        for b in bodies:
+            R = np.zeros(9)
+            mujoco.mju_quat2Mat(R, model.body_quat[b])
+            pos, R = model.body_pos[b].copy(), R.reshape(3, 3)
+            j, axis, anchor, ref = -1, None, None, 0.0
+            for jid in range(int(model.body_jntadr[b]),
+                             int(model.body_jntadr[b]) + int(model.body_jntnum[b])):
+                axis = model.jnt_axis[jid] / np.linalg.norm(model.jnt_axis[jid])
+                anchor = model.jnt_pos[jid].copy()
+                adr = int(model.jnt_qposadr[jid])
+                ref = float(model.qpos0[adr])
+                if adr in self._qadr:
+                    j = int(np.flatnonzero(self._qadr == adr)[0])
+                else:  # a finger slide: fixed at home
+                    pos = pos + R @ axis * (ik.home[adr] - ref)
+            self._local.append((pos, R, j, axis, anchor, ref))
+        site = model.site(names.tool_site(arm)).id
+        self._site_body = slot[int(model.site_bodyid[site])]
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, model.site_quat[site])
+        self._site_pos, self._site_R = model.site_pos[site].copy(), R.reshape(3, 3)
+        self._lower, self._upper = model.jnt_range[[model.joint(j).id for j in joints]].T
+        self._speed_step = np.array([JOINT_SPEEDS[j] for j in joints]) * IK_DT
+        self._home = ik.home[self._qadr].copy()
+        self.clearance = _clearance(ik, arm, bodies)
+        # For collision_rows: the other geoms at home, the moving ones written per configuration.
+        self._scratch = data
+        self._moving_geoms = np.array([g for g in range(model.ngeom)
+                                       if int(model.geom_bodyid[g]) in slot], dtype=np.int64)
+        self._geom_body = np.array([slot[int(model.geom_bodyid[g])] for g in self._moving_geoms])
+        self._geom_pos = model.geom_pos[self._moving_geoms].copy()
+        quat = model.geom_quat[self._moving_geoms]
+        self._geom_R = np.stack([_quat_matrix(qt) for qt in quat])
+        joint_bodies = [int(model.jnt_bodyid[model.joint(j).id]) for j in joints]
+        self._upstream = np.array([[descends(model, b, jb) for jb in joint_bodies]
+                                   for b in bodies])
+        pairs = self.clearance.pairs
+        self._pair_geoms = pairs.tolist()
+        self._pair_b1 = np.array([slot.get(int(model.geom_bodyid[g]), -1) for g in pairs[:, 0]])
+        self._pair_b2 = np.array([slot.get(int(model.geom_bodyid[g]), -1) for g in pairs[:, 1]])
+        geom_slot = {int(g): k for k, g in enumerate(self._moving_geoms)}
+        self._pair_slot1 = [geom_slot.get(int(g), -1) for g in pairs[:, 0]]
+        self._pair_slot2 = [geom_slot.get(int(g), -1) for g in pairs[:, 1]]
+        arm_dofs = set(self._dofs.tolist())
+
+        def other_dofs(body: int) -> bool:  # a joint above the body that is not the arm's
+            while body > 0:
+                start, count = int(model.body_dofadr[body]), int(model.body_dofnum[body])
+                if count and not set(range(start, start + count)) <= arm_dofs:
+                    return True
+                body = int(model.body_parentid[body])
+            return False
+
+        # A pair with the other arm (at home) has row entries on its joints too
+        # (collision_rows takes them from mj_jac at home); one with a gripper
+        # finger of the moving arm is left to mink's full step.
+        self._pair_fixed_jac = [(slot1 < 0 and other_dofs(int(model.geom_bodyid[g1])),
+                                 slot2 < 0 and other_dofs(int(model.geom_bodyid[g2])))
+                                for (g1, g2), slot1, slot2 in zip(
+                                    self._pair_geoms, self._pair_b1.tolist(),
+                                    self._pair_b2.tolist(), strict=True)]
+        self._pair_unsupported = [
+            (slot1 >= 0 and other_dofs(int(model.geom_bodyid[g1])))
+            or (slot2 >= 0 and other_dofs(int(model.geom_bodyid[g2])))
+            for (g1, g2), slot1, slot2 in zip(self._pair_geoms, self._pair_b1.tolist(),
+                                              self._pair_b2.tolist(), strict=True)]
+        mujoco.mj_comPos(model, data)  # mj_jac of the other arm's bodies at home
+        self._jac = np.zeros((3, model.nv))
+        self._off_arm = np.setdiff1d(np.arange(model.nv), self._dofs)
+        ik.configuration.update(ik.home)
+        box = ik._limits[0].compute_qp_inequalities(ik.configuration, IK_DT)
+        limited = ik._limits[0]._rows
+        self._up_home, self._down_home = np.full(model.nv, np.inf), np.full(model.nv, np.inf)
+        self._up_home[limited] = box.h[: limited.size]
+        self._down_home[limited] = box.h[limited.size:]
+        self.row_iterations = 0
+        self._box_rows = np.vstack([np.eye(7), -np.eye(7)])
+        self.fallback_iterations = 0
+
+    def frames(self, q: np.ndarray):
+        """World frames of the arm's bodies and joints at joint angles q (m, 7) [rad].
+
+        Returns:
+            ``(R (m, b, 3, 3), p (m, b, 3), axes (m, 7, 3), anchors (m, 7, 3))``.
+        """
+        m = q.shape[0]
+        R_all = np.empty((m, len(self._bodies), 3, 3))
+        p_all = np.empty((m, len(self._bodies), 3))
+        axes, anchors = np.empty((m, 7, 3)), np.empty((m, 7, 3))
+        for k, (pos, Rl, j, axis, anchor, ref) in enumerate(self._local):
+            if self._parent[k] < 0:
+                R, p = np.broadcast_to(self._R_top @ Rl, (m, 3, 3)), self._R_top @ pos + self._p_top
+                p = np.broadcast_to(p, (m, 3))
+            else:
+                Rp, pp = R_all[:, self._parent[k]], p_all[:, self._parent[k]]
+                R, p = Rp @ Rl, pp + Rp @ pos
+            if j >= 0:
+                a = p + R @ anchor
+                axes[:, j], anchors[:, j] = R @ axis, a
+                K = _skew(axis[None])[0]
+                angle = q[:, j] - ref
+                R = R @ (np.eye(3) + np.sin(angle)[:, None, None] * K
+                         + (1.0 - np.cos(angle))[:, None, None] * (K @ K))
+                p = a - R @ anchor
+            R_all[:, k], p_all[:, k] = R, p
+        return R_all, p_all, axes, anchors
+
+    def tool_frames(self, R_body: np.ndarray, p_body: np.ndarray):
+        """World rotation (m, 3, 3) and position (m, 3) of the tool site."""
+        R, p = R_body[:, self._site_body], p_body[:, self._site_body]
+        return R @ self._site_R, p + R @ self._site_pos
+
+    def box_problem(self, q: np.ndarray, q_posture: np.ndarray, e: np.ndarray,
+                    R_tool: np.ndarray, p_tool: np.ndarray, axes: np.ndarray,
+                    anchors: np.ndarray):
+        """ArmIK's QP of one iteration without collision rows: ``(H, c, lower, upper)``.
+
+        Over the arm's joint steps Δq (m, 7) [rad]: ``½ Δqᵀ H Δq + cᵀ Δq`` within
+        ``lower <= Δq <= upper`` (mink's objective, JointBoxLimit's box).
+        """
+        jac = np.concatenate([np.cross(axes, p_tool[:, None] - anchors), axes], axis=2)
+        Rt = R_tool.transpose(0, 2, 1)
+        jac_body = np.concatenate([Rt @ jac[:, :, :3].transpose(0, 2, 1),
+                                   Rt @ jac[:, :, 3:].transpose(0, 2, 1)], axis=1)
+        J = -_ljacinv_se3(e) @ jac_body  # (m, 6, 7)
+        mu = np.einsum("mi,mi->m", e, e)  # lm_damping 1 × |weighted error|²
+        H = J.transpose(0, 2, 1) @ J
+        H += (_POSTURE_COST * _POSTURE_COST) * np.eye(7)
+        H += (IK_DAMPING + mu)[:, None, None] * np.eye(7)
+        c = np.einsum("mi,mij->mj", e, J) + (_POSTURE_COST * _POSTURE_COST) * (q - q_posture)
+        up = np.minimum(self._speed_step, _LIMIT_GAIN * (self._upper - q))
+        down = np.minimum(self._speed_step, _LIMIT_GAIN * (q - self._lower))
+        return H, c, -down, up
+
+    def collision_rows(self, R_body: np.ndarray, p_body: np.ndarray, axes: np.ndarray,
+                       anchors: np.ndarray) -> list[tuple[np.ndarray, np.ndarray] | None]:
+        """The collision limit's rows ``G Δq <= h``, per configuration.
+
+        Computed as :class:`doffsim.ik_limits.NearCollisionLimit` computes them
+        (``mj_geomDistance`` on the same geom frames, the same bound and sign),
+        with the moving points' Jacobians from the arm's joint axes. A pair
+        whose distance bound (:meth:`ClearanceBound.candidates`) exceeds the
+        detection distance is skipped: mink would skip it too.
+
+        Args:
+            R_body: World rotations of the arm's bodies (m, b, 3, 3).
+            p_body: Their world positions (m, b, 3) [m].
+            axes: World joint axes (m, 7, 3).
+            anchors: Joint anchors (m, 7, 3) [m].
+
+        Returns:
+            Per configuration ``(G (r, nv), h (r,))`` over all the model's
+            degrees of freedom (a pair with the other arm at home has entries
+            on its joints), or None where a gripper finger of the moving arm
+            is in a pair: there only mink's full step is ArmIK's.
+        """
+        data, model, limit = self._scratch, self.ik.model, self.ik._limits[1]
+        distmax = limit.collision_detection_distance
+        m = len(p_body)
+        near = self.clearance.candidates(R_body, p_body)
+        R_geom = (R_body[:, self._geom_body] @ self._geom_R).reshape(m, -1, 9)
+        p_geom = p_body[:, self._geom_body] + np.einsum(
+            "mkij,kj->mki", R_body[:, self._geom_body], self._geom_pos)
+        fromto = np.zeros(6)
+        hit, dists, ends = [], [], []
+        other = set()
+        for i, k in near.tolist():
+            g1, g2 = self._pair_geoms[k]
+            for g, slot in ((g1, self._pair_slot1[k]), (g2, self._pair_slot2[k])):
+                if slot >= 0:
+                    data.geom_xpos[g] = p_geom[i, slot]
+                    data.geom_xmat[g] = R_geom[i, slot]
+            dist = mujoco.mj_geomDistance(model, data, g1, g2, distmax, fromto)
+            if abs(dist - distmax) < 1e-12:
+                continue
+            if self._pair_unsupported[k]:
+                other.add(i)
+            hit.append((i, k))
+            dists.append(dist)
+            ends.append(fromto.copy())
+        nv = model.nv
+        if not hit:
+            return [(np.zeros((0, nv)), np.zeros(0))] * m
+        hit, dist, ends = np.array(hit), np.array(dists), np.array(ends)
+        normal = ends[:, 3:] - ends[:, :3]
+        normal /= np.linalg.norm(normal, axis=1, keepdims=True)  # as mju_normalize3
+        # n · (J(p₂) − J(p₁)), J(p) = a_j × (p − o_j) over the joints upstream of p's body.
+        rows = np.zeros((len(hit), nv))
+        for j, k in enumerate(hit[:, 1].tolist()):  # the other arm's end, at home
+            for fixed, g, point, sign in (
+                    (self._pair_fixed_jac[k][1], self._pair_geoms[k][1], ends[j, 3:], 1.0),
+                    (self._pair_fixed_jac[k][0], self._pair_geoms[k][0], ends[j, :3], -1.0)):
+                if fixed:
+                    mujoco.mj_jac(model, data, self._jac, None, point, model.geom_bodyid[g])
+                    rows[j] += sign * (normal[j] @ self._jac)
+        arm_rows = rows[:, self._dofs]
+        for body, point, sign in ((self._pair_b2[hit[:, 1]], ends[:, 3:], 1.0),
+                                  (self._pair_b1[hit[:, 1]], ends[:, :3], -1.0)):
+            moving = body >= 0
+            if moving.any():
+                r = point[moving, None] - anchors[hit[moving, 0]]  # (h, 7, 3)
+                n = normal[moving, None]
+                a = axes[hit[moving, 0]]
+                triple = (n[..., 0] * (a[..., 1] * r[..., 2] - a[..., 2] * r[..., 1])
+                          + n[..., 1] * (a[..., 2] * r[..., 0] - a[..., 0] * r[..., 2])
+                          + n[..., 2] * (a[..., 0] * r[..., 1] - a[..., 1] * r[..., 0]))
+                arm_rows[moving] += sign * np.where(self._upstream[body[moving]], triple, 0.0)
+        rows[:, self._dofs] = arm_rows
+        d_min = limit.minimum_distance_from_collisions
+        bound = np.where(dist > d_min, limit.gain * (dist - d_min) / IK_DT, 0.0)
+        bound = bound + limit.bound_relaxation
+        rows *= np.where(dist >= 0, -1.0, 1.0)[:, None]
+        cuts = np.searchsorted(hit[:, 0], np.arange(1, m))  # hits come sorted by configuration
+        return [None if i in other else (G, h) for i, (G, h) in enumerate(
+            zip(np.split(rows, cuts), np.split(bound, cuts), strict=True))]
+
+    def _row_step(self, H, c, lower, upper, G, h, e, full: bool):
+        """ArmIK's QP with collision rows (DAQP, as mink): Δq (7,), or (nv,) if ``full``.
+
+        ``full``: some row has entries off the arm, so the QP is over every
+        degree of freedom, as mink's (the others at home: posture cost,
+        damping and the joint box there).
+        """
+        if full:
+            nv = self.ik.model.nv
+            Hf = np.diag(np.full(nv, _POSTURE_COST * _POSTURE_COST + IK_DAMPING + float(e @ e)))
+            Hf[np.ix_(self._dofs, self._dofs)] = H
+            cf = np.zeros(nv)
+            cf[self._dofs] = c
+            up, down = self._up_home.copy(), self._down_home.copy()
+            up[self._dofs], down[self._dofs] = upper, -lower
+            box = np.isfinite(up)
+            eye = np.eye(nv)[box]
+            H, c, G = Hf, cf, np.vstack([eye, -eye, G])
+            h = np.concatenate([up[box], down[box], h])
+        else:
+            G = np.vstack([self._box_rows, G[:, self._dofs]])
+            h = np.concatenate([upper, -lower, h])
+        x, _, flag, _ = daqp.solve(H, c, G, h, np.full(h.size, -1e30),
+                                   np.zeros(h.size, dtype=np.intc))
+        return x if flag > 0 else None
+
+    def track(self, T: np.ndarray, first_iterations: int, iterations: int) -> ChainBatch:
+        """Chains of :meth:`ArmIK.solve` along m paths, as the stance search runs them.
+
+        The first waypoint is solved from home with ``first_iterations``, every
+        next one from the previous solution with ``iterations``; a chain stops
+        at its first waypoint that does not converge.
+
+        Args:
+            T: Tool targets (m, n, 4, 4) in the world frame.
+            first_iterations: Budget of the first waypoint's solve.
+            iterations: Budget of each next waypoint's solve.
+        """
+        T = np.round(np.asarray(T, dtype=np.float64), 12) + 0.0  # as ArmIK.solve
+        m, n = T.shape[:2]
+        ik, nq = self.ik, self.ik.model.nq  # = nv: hinges and slides (JointBoxLimit)
+        Q = np.full((m, n, 7), np.nan)
+        PE, RE = np.full((m, n), np.nan), np.full((m, n), np.nan)
+        failed = np.full(m, -1)
+        q = np.tile(self._home, (m, 1))
+        posture = q.copy()
+        qfull = np.tile(ik.home, (m, 1))
+        dirty = np.zeros(m, dtype=bool)  # a mink step moved a joint of another arm
+        waypoint = np.zeros(m, dtype=np.int64)
+        used = np.zeros(m, dtype=np.int64)
+        budget = np.full(m, first_iterations)
+        errors = np.zeros((m, STALL_WINDOW + 1))
+        count = np.zeros(m, dtype=np.int64)
+        state = np.zeros((m, 7), dtype=np.int8)
+        active = np.ones(m, dtype=bool)
+        solves = total = 0
+        # First waypoints solved before (the transfer and support pipelines
+        # search the same stances for the same grasp pose): their known end.
+        known = np.full(m, -1, dtype=np.int8)  # -1 unknown, 0 failed, 1 converged
+        keys = [(ik._key, self.arm, T[k, 0].tobytes(), int(first_iterations)) for k in range(m)]
+        for k, key in enumerate(keys):
+            if key in _FIRST:
+                _FIRST.move_to_end(key)
+                q_k, converged, used[k] = _FIRST[key]
+                q[k] = q_k
+                qfull[k, self._qadr] = q_k
+                known[k] = converged
+        while active.any():
+            A = np.flatnonzero(active)
+            R_body, p_body, axes, anchors = self.frames(q[A])
+            R_tool, p_tool = self.tool_frames(R_body, p_body)
+            step = np.zeros(A.size, dtype=bool)
+            e = np.empty((A.size, 6))
+            todo = np.arange(A.size)
+            while todo.size:  # solves that end here; a converged one starts the next at once
+                s = A[todo]
+                Tt = T[s, waypoint[s]]
+                e[todo] = frame_errors(R_tool[todo], p_tool[todo], Tt[:, :3, :3], Tt[:, :3, 3])
+                pos = np.linalg.norm(e[todo, :3], axis=1)
+                rot = np.linalg.norm(e[todo, 3:], axis=1)
+                converged = (pos < POSITION_TOLERANCE) & (rot < ROTATION_TOLERANCE)
+                out = used[s] >= budget[s]
+                live = ~converged & ~out
+                err = pos + STALL_ROTATION_WEIGHT * rot
+                errors[s[live], count[s[live]] % (STALL_WINDOW + 1)] = err[live]
+                count[s[live]] += 1
+                before = errors[s, count[s] % (STALL_WINDOW + 1)]
+                stalled = (live & (count[s] > STALL_WINDOW)
+                           & (before - err < STALL_PROGRESS * before))
+                ends = converged | out | stalled | (known[s] >= 0)
+                converged = np.where(known[s] >= 0, known[s] == 1, converged)
+                step[todo[~ends]] = True
+                f, t = s[ends], todo[ends]
+                ended = converged[ends]
+                for j in np.flatnonzero((waypoint[f] == 0) & (known[f] < 0)).tolist():
+                    k = int(f[j])
+                    _FIRST[keys[k]] = (q[k].copy(), int(ended[j]), int(used[k]))
+                    if len(_FIRST) > SOLVE_CACHE_SIZE:
+                        _FIRST.popitem(last=False)
+                known[f] = -1
+                Q[f, waypoint[f]] = q[A[t]]
+                PE[f, waypoint[f]], RE[f, waypoint[f]] = pos[ends], rot[ends]
+                solves += f.size
+                total += int(used[f].sum())
+                fail = ~converged[ends]
+                failed[f[fail]] = waypoint[f[fail]]
+                last = ~fail & (waypoint[f] == n - 1)
+                active[f[fail | last]] = False
+                nxt = f[~fail & ~last]
+                waypoint[nxt] += 1
+                used[nxt], budget[nxt], count[nxt] = 0, iterations, 0
+                posture[nxt] = q[nxt]
+                qfull[nxt] = ik.home
+                qfull[nxt[:, None], self._qadr] = q[nxt]
+                dirty[nxt] = False
+                todo = t[~fail & ~last]
+            if not step.any():
+                continue
+            t = np.flatnonzero(step)
+            s = A[t]
+            H, c, lower, upper = self.box_problem(q[s], posture[s], e[t], R_tool[t], p_tool[t],
+                                                  axes[t], anchors[t])
+            dq, state[s] = solve_box_qp(H, c, lower, upper, state[s])
+            clear = ~dirty[s]  # ArmIK's QP with its collision rows
+            for i, r in enumerate(self.collision_rows(R_body[t], p_body[t], axes[t], anchors[t])):
+                if r is None or not clear[i]:
+                    clear[i] = False
+                    continue
+                G, h = r
+                if not G.shape[0] or np.all(G[:, self._dofs] @ dq[i] <= h):
+                    continue  # the box's optimum satisfies the rows: it is the optimum
+                full = np.any(G[:, self._off_arm] != 0.0)
+                x = self._row_step(H[i], c[i], lower[i], upper[i], G, h, e[t[i]], full)
+                if x is None:  # let mink say why
+                    clear[i] = False
+                    continue
+                self.row_iterations += 1
+                if full:
+                    chain = s[i]
+                    qfull[chain, self._off_arm] += x[self._off_arm] / IK_DT * IK_DT
+                    dirty[chain] |= bool(np.any(x[self._off_arm] != 0.0))
+                    x = x[self._dofs]
+                dq[i] = x
+            if clear.any():
+                c = s[clear]
+                velocity = dq[clear] / IK_DT
+                q[c] += velocity * IK_DT  # as mink integrates the velocity it returns
+                qfull[c[:, None], self._qadr] = q[c]
+            for chain in s[~clear]:
+                target = np.eye(4)
+                target[:3] = T[chain, waypoint[chain], :3]
+                post = ik.home.copy()
+                post[self._qadr] = posture[chain]
+                velocity = ik.velocity(self.arm, qfull[chain], target, post)
+                qfull[chain] += velocity * IK_DT
+                q[chain] = qfull[chain, self._qadr]
+                others = np.ones(nq, dtype=bool)
+                others[self._qadr] = False
+                dirty[chain] |= bool(np.any(qfull[chain, others] != ik.home[others]))
+                self.fallback_iterations += 1
+            used[s] += 1
+        return ChainBatch(Q, PE, RE, failed, solves, total)
