@@ -12,8 +12,11 @@ it outward (KKT). Infeasible variables are exchanged all at once; a problem
 whose count of infeasible variables has not fallen for
 :data:`EXCHANGE_PATIENCE` rounds exchanges only its highest-index infeasible
 variable (Murty's rule), which cannot cycle. The solution is the unique
-optimum, so it is the one an active-set solver (DAQP, as mink calls it)
-returns, up to rounding.
+optimum. An active-set solver such as DAQP (as mink calls it) stops once
+every constraint holds to its primal tolerance, so where the optimum of
+fewer constraints oversteps a bound by less than that it returns that
+point instead; ``primal_tolerance`` does the same, started from all
+variables free as DAQP starts from no active constraint.
 
 The IK step of :mod:`doffsim.ik_batch` is such a problem per chain (seven
 joints, the joint box of :class:`doffsim.ik_limits.JointBoxLimit`).
@@ -45,6 +48,7 @@ def solve_box_qp(
     lower: np.ndarray,
     upper: np.ndarray,
     state: np.ndarray | None = None,
+    primal_tolerance: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The minimisers of m box QPs.
 
@@ -55,6 +59,10 @@ def solve_box_qp(
         upper: (m, k) upper bounds, at least ``lower``.
         state: (m, k) int8 start partition (−1 lower, 0 free, +1 upper), e.g.
             the previous solve's; default all free.
+        primal_tolerance: A free variable this far [x's unit] beyond its bound
+            is accepted where it is, as DAQP accepts a constraint violated
+            by less than its ``primal_tol`` (1e-6 by default, as mink calls
+            it); 0: exact (the solution is clipped to the box).
 
     Returns:
         ``(x (m, k), state (m, k))``: the optimum and its partition.
@@ -84,13 +92,14 @@ def solve_box_qp(
         xt = np.linalg.solve(A, rhs[:, :, None])[:, :, 0]
         g = np.einsum("mij,mj->mi", Ht, xt) + ct
         tol = KKT_TOLERANCE * scale[todo, None]
-        below = free & (xt < lo - tol)
-        above = free & (xt > up + tol)
+        below = free & (xt < lo - np.maximum(tol, primal_tolerance))
+        above = free & (xt > up + np.maximum(tol, primal_tolerance))
         release = ((st == _LOWER) & (g < -tol)) | ((st == _UPPER) & (g > tol))
         bad = below | above | release
         count = bad.sum(axis=1)
         done = count == 0
-        x[todo[done]] = np.clip(xt[done], lo[done], up[done])
+        x[todo[done]] = np.clip(xt[done], lo[done], up[done]) if primal_tolerance == 0.0 else xt[
+            done]
         improved = count < best[todo]
         best[todo] = np.minimum(best[todo], count)
         stuck[todo] = np.where(improved, 0, stuck[todo] + 1)

@@ -11,25 +11,26 @@ operations.
 
 The iteration is ArmIK's (:meth:`doffsim.ik.ArmIK._solve`), term for term:
 mink's frame task (error ``e = log(T_tool⁻¹ T_target)``, Jacobian
-``−Jl⁻¹(e) J_body``, Levenberg-Marquardt weight ``|e|²``), the posture task
-toward the solve's start, ``IK_DAMPING``, and the joint box of
-:class:`doffsim.ik_limits.JointBoxLimit` (joint ranges and speeds). Without
-self-collision rows that quadratic program is a box QP, solved exactly
-(:func:`doffsim.box_qp.solve_box_qp`). The collision limit adds rows only
-for geom pairs within its detection distance: :class:`ClearanceBound`
-culls the pairs that surely are not (in batch), ``mj_geomDistance`` measures
-the rest as the limit does (:meth:`BatchArmIK.collision_rows`), and a chain
-whose box optimum breaks one of its rows solves the QP with them (DAQP, as
-mink; over every degree of freedom when a pair involves the other arm). A
-pair with a gripper finger of the moving arm, or a chain whose other arm
-was moved by such a QP, takes ArmIK's own mink step
-(:meth:`doffsim.ik.ArmIK.velocity`).
+``−Jl⁻¹(e) J_body`` with mink's small-angle thresholds, Levenberg-Marquardt
+weight ``|e|²``), the posture task toward the solve's start, ``IK_DAMPING``,
+and the joint box of :class:`doffsim.ik_limits.JointBoxLimit` (joint ranges
+and speeds). Without self-collision rows that quadratic program is a box QP
+(:func:`doffsim.box_qp.solve_box_qp`, from all joints free and with DAQP's
+primal tolerance, so that where the optimum lies within 1e-6 of a bound it
+stops where DAQP stops). The collision limit adds rows only for geom pairs
+within its detection distance: :class:`ClearanceBound` culls the pairs that
+surely are not (in batch), ``mj_geomDistance`` measures the rest as the
+limit does (:meth:`BatchArmIK.collision_rows`), and a chain whose box
+optimum breaks one of its rows solves the QP with them (DAQP, as mink; over
+every degree of freedom when a pair involves the other arm). A pair with a
+gripper finger of the moving arm, or a chain whose other arm was moved by
+such a QP, takes ArmIK's own mink step (:meth:`doffsim.ik.ArmIK.velocity`).
 
-So each chain follows ArmIK's iterates up to rounding, which an arm
-sliding along the torso with a capsule parallel to a box face can amplify
-(the witness points are ill-conditioned there): on the goggles removal over
-the full default grid (``benchmarks/stance_search.py``) 337 of the 343
-feasible stances' joints agree with ArmIK's to 1e-8 rad and all to 4e-6 rad,
+So each chain follows ArmIK's iterates up to rounding, and up to where DAQP's
+path to a tolerance-feasible point and block pivoting's differ (rare; by
+less than 1e-6 rad): on the goggles removal over the full default grid
+(``benchmarks/stance_search.py``) the joints of 342 of the 343 feasible
+stances agree with ArmIK's to 3e-10 rad and the last one's to 2e-8 rad,
 with the same verdict at every stance (``tests/test_ik_batch.py`` compares
 chains).
 """
@@ -64,7 +65,10 @@ from doffsim.robot import names
 #: mink's ConfigurationLimit gain (JointBoxLimit's default).
 _LIMIT_GAIN = 0.95
 _POSTURE_COST = 1e-3  # ArmIK's posture task
-_EPS = np.finfo(np.float64).eps
+_MINVAL = 1e-15  # MuJoCo's mjMINVAL
+_DAQP_PRIMAL_TOLERANCE = 1e-6  # daqp.solve's primal_tol (mink leaves the default)
+#: mink's small-angle threshold (``lie/_lie_ops_c.c``'s EPS, ``lie.utils.get_epsilon``).
+_EPS = 1e-10
 
 
 class ChainBatch(NamedTuple):
@@ -75,6 +79,7 @@ class ChainBatch(NamedTuple):
         position_error: Position error of each solve (m, n) [m] (NaN after the end).
         rotation_error: Rotation error (m, n) [rad] (NaN after the end).
         failed: First waypoint that did not converge (m,), −1 if none.
+        first_iterations: Iterations of each chain's first solve (m,).
         solves: Solves run.
         iterations: IK iterations run.
     """
@@ -83,6 +88,7 @@ class ChainBatch(NamedTuple):
     position_error: np.ndarray
     rotation_error: np.ndarray
     failed: np.ndarray
+    first_iterations: np.ndarray
     solves: int
     iterations: int
 
@@ -107,6 +113,8 @@ def frame_errors(R_tool: np.ndarray, p_tool: np.ndarray, R_target: np.ndarray,
     R_bt = R_tool.transpose(0, 2, 1) @ R_target
     p_bt = np.einsum("mji,mj->mi", R_tool, p_target - p_tool)
     omega = Rotation.from_matrix(R_bt).as_rotvec()
+    # mink's so3 log is zero where the quaternion's vector part |sin(θ/2)| < EPS.
+    omega[np.abs(np.sin(0.5 * np.linalg.norm(omega, axis=1))) < _EPS] = 0.0
     t2 = np.einsum("mi,mi->m", omega, omega)
     theta = np.sqrt(t2)
     W = _skew(omega)
@@ -148,6 +156,7 @@ def _ljacinv_se3(e: np.ndarray) -> np.ndarray:
     out[:, :3, :3] = Jinv
     out[:, :3, 3:] = -Jinv @ Q @ Jinv
     out[:, 3:, 3:] = Jinv
+    out[small] = np.eye(6)  # mink's se3_jlog below its EPS
     return out
 
 
@@ -377,7 +386,10 @@ class BatchArmIK:
             return [(np.zeros((0, nv)), np.zeros(0))] * m
         hit, dist, ends = np.array(hit), np.array(dists), np.array(ends)
         normal = ends[:, 3:] - ends[:, :3]
-        normal /= np.linalg.norm(normal, axis=1, keepdims=True)  # as mju_normalize3
+        length = np.linalg.norm(normal, axis=1)
+        # As mju_normalize3: (1, 0, 0) where the witness points coincide.
+        normal = np.where(length[:, None] < _MINVAL, np.array([1.0, 0.0, 0.0]),
+                          normal / np.maximum(length, _MINVAL)[:, None])
         # n · (J(p₂) − J(p₁)), J(p) = a_j × (p − o_j) over the joints upstream of p's body.
         rows = np.zeros((len(hit), nv))
         for j, k in enumerate(hit[:, 1].tolist()):  # the other arm's end, at home
@@ -452,6 +464,7 @@ class BatchArmIK:
         Q = np.full((m, n, 7), np.nan)
         PE, RE = np.full((m, n), np.nan), np.full((m, n), np.nan)
         failed = np.full(m, -1)
+        first = np.zeros(m, dtype=np.int64)
         q = np.tile(self._home, (m, 1))
         posture = q.copy()
         qfull = np.tile(ik.home, (m, 1))
@@ -461,7 +474,6 @@ class BatchArmIK:
         budget = np.full(m, first_iterations)
         errors = np.zeros((m, STALL_WINDOW + 1))
         count = np.zeros(m, dtype=np.int64)
-        state = np.zeros((m, 7), dtype=np.int8)
         active = np.ones(m, dtype=bool)
         solves = total = 0
         # First waypoints solved before (the transfer and support pipelines
@@ -502,6 +514,8 @@ class BatchArmIK:
                 step[todo[~ends]] = True
                 f, t = s[ends], todo[ends]
                 ended = converged[ends]
+                start = f[waypoint[f] == 0]
+                first[start] = used[start]
                 for j in np.flatnonzero((waypoint[f] == 0) & (known[f] < 0)).tolist():
                     k = int(f[j])
                     _FIRST[keys[k]] = (q[k].copy(), int(ended[j]), int(used[k]))
@@ -530,7 +544,8 @@ class BatchArmIK:
             s = A[t]
             H, c, lower, upper = self.box_problem(q[s], posture[s], e[t], R_tool[t], p_tool[t],
                                                   axes[t], anchors[t])
-            dq, state[s] = solve_box_qp(H, c, lower, upper, state[s])
+            # From all free, DAQP's tolerance: DAQP's point where the optimum is near a bound.
+            dq, _ = solve_box_qp(H, c, lower, upper, None, _DAQP_PRIMAL_TOLERANCE)
             clear = ~dirty[s]  # ArmIK's QP with its collision rows
             for i, r in enumerate(self.collision_rows(R_body[t], p_body[t], axes[t], anchors[t])):
                 if r is None or not clear[i]:
@@ -569,4 +584,4 @@ class BatchArmIK:
                 dirty[chain] |= bool(np.any(qfull[chain, others] != ik.home[others]))
                 self.fallback_iterations += 1
             used[s] += 1
-        return ChainBatch(Q, PE, RE, failed, solves, total)
+        return ChainBatch(Q, PE, RE, failed, first, solves, total)

@@ -17,9 +17,9 @@ close, from lower bounds of their distances that need no narrow phase:
    c with nearest node n it is at least ``d(n) − |c − n|``; the geom's
    distance is at least the least of its spheres' ``d(n) − |c − n| − radius``.
 2. Per pair, for the geoms step 1 did not clear: the moving geom's bounding
-   sphere against the partner's exact shape (a box) or bounding sphere; two
-   moving geoms (the forearm against its own shoulder) by their bounding
-   spheres.
+   sphere against the partner's exact shape (box, capsule, cylinder or
+   sphere; any other by its bounding sphere); two moving geoms (the forearm
+   against its own shoulder) by their bounding spheres.
 
 A pair neither step clears is a candidate; only candidates need
 ``mj_geomDistance`` (:meth:`doffsim.ik_batch.BatchArmIK.collision_rows`).
@@ -234,16 +234,6 @@ class ClearanceBound:
         self._n_geoms = len(moving)
         self._has_moving_pair = np.zeros(len(moving), dtype=bool)
         self._has_moving_pair[self._pair_first[self._pair_second >= 0]] = True
-        self._has_moving_pair = np.zeros(len(moving), dtype=bool)
-        self._has_moving_pair[self._pair_first[self._pair_second >= 0]] = True
-        # Every moving geom's cover (step 2), CSR: spheres of geom k are
-        # _cover_start[k] : _cover_start[k + 1].
-        covers = [_cover(model, g) for g in moving]
-        self._cover_centre = np.concatenate([c for c, _ in covers])
-        self._cover_radius = np.concatenate([r for _, r in covers])
-        self._cover_body = np.concatenate([np.full(len(r), self._geom_body[k])
-                                           for k, (_, r) in enumerate(covers)])
-        self._cover_start = np.concatenate([[0], np.cumsum([len(r) for _, r in covers])])
 
     def candidates(self, R_body: np.ndarray, p_body: np.ndarray) -> np.ndarray:
         """The (configuration, pair) entries that may be within the distance, (k, 2) int.

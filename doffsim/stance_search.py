@@ -80,7 +80,7 @@ from scipy.spatial.transform import Rotation
 from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.handle import PPE_PREFIX, SceneHandle
 from doffsim.human.anthropometry import Anthropometry
-from doffsim.ik import POSITION_TOLERANCE, ROTATION_TOLERANCE, ArmIK
+from doffsim.ik import POSITION_TOLERANCE, ROTATION_TOLERANCE, ArmIK, IkResult
 from doffsim.ik_batch import BatchArmIK
 from doffsim.metrics.manipulability import manipulability_sum
 from doffsim.process import ProcessedSegment, invert_transforms
@@ -581,8 +581,11 @@ class _Solver:
                 break
         return result
 
-    def track(self, arm: str, T: np.ndarray) -> list[_Chain]:
-        """The chains from home along m paths T (m, n, 4, 4), at once (:mod:`doffsim.ik_batch`)."""
+    def track(self, stances: np.ndarray, arm: str, T: np.ndarray) -> list[_Chain]:
+        """The chains from home at some stances (m,), along their paths T (m, n, 4, 4), at once.
+
+        :mod:`doffsim.ik_batch`; each first solve is remembered as :meth:`start`'s.
+        """
         if arm not in self._batch:
             self._batch[arm] = BatchArmIK(self.ik, arm)
         batch = self._batch[arm].track(T, self.max_iterations, self.tracking_iterations)
@@ -590,6 +593,9 @@ class _Solver:
         self.iterations += batch.iterations
         chains = []
         for k, failed in enumerate(batch.failed):
+            self._memo[(int(stances[k]), arm, 0, 0)] = IkResult(
+                batch.q[k, 0].copy(), bool(failed != 0), float(batch.position_error[k, 0]),
+                float(batch.rotation_error[k, 0]), int(batch.first_iterations[k]))
             end = T.shape[1] if failed < 0 else int(failed) + 1
             chains.append(_Chain(bool(failed < 0), batch.q[k, :end],
                                  batch.position_error[k, :end], batch.rotation_error[k, :end],
@@ -781,7 +787,7 @@ def _search(
     remaining = survivors
     for arm in arms:  # every arm's chains, the next arm only where the last one got through
         if batched and remaining.size:
-            homes = solver.track(arm, T_world[arm][remaining])
+            homes = solver.track(remaining, arm, T_world[arm][remaining])
         for k, s in enumerate(remaining):
             s = int(s)
             if batched:

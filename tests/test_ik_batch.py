@@ -46,6 +46,16 @@ def test_box_qp_is_daqps_optimum():
     np.testing.assert_allclose(again, x, rtol=0, atol=1e-12)
     with pytest.raises(BoxQpError):
         solve_box_qp(H[:1], c[:1], upper[:1] + 1.0, upper[:1])
+    # An optimum 5e-7 past a bound: DAQP stops there (its primal tolerance), so
+    # does primal_tolerance; exact, the box's optimum is on the bound.
+    H1, c1 = np.eye(2)[None], np.array([[-1.0000005, 0.0]])
+    box = (np.full((1, 2), -1.0), np.ones((1, 2)))
+    ref, *_ = daqp.solve(H1[0], c1[0], np.vstack([np.eye(2), -np.eye(2)]), np.ones(4),
+                         np.full(4, -1e30), np.zeros(4, dtype=np.intc))
+    tolerant, _ = solve_box_qp(H1, c1, *box, primal_tolerance=1e-6)
+    exact, _ = solve_box_qp(H1, c1, *box)
+    np.testing.assert_allclose(tolerant[0], ref, rtol=0, atol=1e-12)
+    assert ref[0] > 1.0 and exact[0, 0] == 1.0
 
 
 def test_point_geom_distances_are_exact(ik):

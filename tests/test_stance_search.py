@@ -369,6 +369,38 @@ def test_synthetic_two_arm_task(grippers_kin, grippers_map, grippers_ik):
     assert fast.ik_iterations < slow.ik_iterations
 
 
+def _assert_batched_is_one_by_one(targets, grid, tools, reach_map, ik, **budget):
+    """The batched search (doffsim.ik_batch) against the one-by-one one: the same search.
+
+    Same statuses, solves, iterations and choice; joints within 1e-7 rad
+    (rounding, amplified along a path; tests/test_ik_batch.py).
+    """
+    batched = search_stances(targets, grid, tools, reach_map, ik=ik, batched=True, **budget)
+    single = search_stances(targets, grid, tools, reach_map, ik=ik, batched=False, **budget)
+    np.testing.assert_array_equal(batched.status, single.status)
+    assert (batched.ik_solves, batched.ik_iterations) == (single.ik_solves, single.ik_iterations)
+    assert batched.chosen == single.chosen
+    assert set(batched.trajectories) == set(single.trajectories)
+    for s, arms in batched.trajectories.items():
+        for arm, t in arms.items():
+            np.testing.assert_allclose(t.q, single.trajectories[s][arm].q, rtol=0, atol=1e-7)
+    return batched
+
+
+def test_batched_two_arm_search_is_the_one_by_one_search(grippers_kin, grippers_map,
+                                                          grippers_ik):
+    targets = _synthetic_targets(grippers_kin)
+    result = _assert_batched_is_one_by_one(targets, _synthetic_grid(), TWO_GRIPPERS,
+                                           grippers_map, grippers_ik)
+    assert result.feasible
+    # Nothing feasible (one iteration per tracked waypoint is too few), though
+    # the map lets stances through: the closest fits start from the tracked
+    # first solves, which are not solved (or counted) again.
+    result = _assert_batched_is_one_by_one(targets, _synthetic_grid(), TWO_GRIPPERS,
+                                           grippers_map, grippers_ik, tracking_iterations=1)
+    assert CLOSEST_FIT in set(result.status) and not result.pruned.all()
+
+
 def test_closest_fit_when_nothing_is_feasible(grippers_kin, grippers_map, grippers_ik):
     targets = _synthetic_targets(grippers_kin)
     # Carry the middle waypoints of the left arm 1.5 m up: out of reach everywhere.
