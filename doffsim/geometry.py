@@ -7,6 +7,7 @@ poses at once.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 
@@ -36,6 +37,17 @@ def from_pos_quat(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
     T[..., :3, 3] = pos
     T[..., 3, 3] = 1.0
     return T
+
+
+def quat_to_matrix(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of one MuJoCo quaternion wxyz, as MuJoCo computes it.
+
+    ``mju_quat2Mat``: the model's rotations to the last bit of MuJoCo's own
+    kinematics (:func:`from_pos_quat` is the batched, numpy version).
+    """
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, np.asarray(quat, dtype=np.float64))
+    return R.reshape(3, 3)
 
 
 def from_pos_mat(pos: np.ndarray, mat: np.ndarray) -> np.ndarray:

@@ -45,12 +45,13 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from doffsim.box_qp import solve_box_qp
+from doffsim.errors import ModelError
+from doffsim.geometry import quat_to_matrix
 from doffsim.handle import descends
 from doffsim.ik import _BATCH_SOLVES as _FIRST
 from doffsim.ik import (
     IK_DAMPING,
     IK_DT,
-    JOINT_SPEEDS,
     POSITION_TOLERANCE,
     ROTATION_TOLERANCE,
     SOLVE_CACHE_SIZE,
@@ -62,8 +63,6 @@ from doffsim.ik import (
 from doffsim.ik_clearance import ClearanceBound
 from doffsim.robot import names
 
-#: mink's ConfigurationLimit gain (JointBoxLimit's default).
-_LIMIT_GAIN = 0.95
 _POSTURE_COST = 1e-3  # ArmIK's posture task
 _MINVAL = 1e-15  # MuJoCo's mjMINVAL
 _DAQP_PRIMAL_TOLERANCE = 1e-6  # daqp.solve's primal_tol (mink leaves the default)
@@ -93,12 +92,6 @@ class ChainBatch(NamedTuple):
     iterations: int
 
 
-def _quat_matrix(quat: np.ndarray) -> np.ndarray:
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, np.asarray(quat, dtype=np.float64))
-    return R.reshape(3, 3)
-
-
 def _skew(v: np.ndarray) -> np.ndarray:
     """(m, 3, 3) cross-product matrices of v (m, 3)."""
     S = np.zeros((*v.shape[:-1], 3, 3))
@@ -109,7 +102,12 @@ def _skew(v: np.ndarray) -> np.ndarray:
 
 def frame_errors(R_tool: np.ndarray, p_tool: np.ndarray, R_target: np.ndarray,
                  p_target: np.ndarray) -> np.ndarray:
-    """Mink's frame task errors ``log(T_tool⁻¹ T_target)`` (m, 6): [v, ω] in the tool frame."""
+    """Mink's frame task errors ``log(T_tool⁻¹ T_target)`` (m, 6): [v, ω] in the tool frame.
+
+    :func:`doffsim.geometry.se3_log` with mink's small-angle thresholds and a
+    quaternion-based rotation log (scipy's, as mink's), so that the errors
+    are mink's to rounding.
+    """
     R_bt = R_tool.transpose(0, 2, 1) @ R_target
     p_bt = np.einsum("mji,mj->mi", R_tool, p_target - p_tool)
     omega = Rotation.from_matrix(R_bt).as_rotvec()
@@ -128,35 +126,37 @@ def frame_errors(R_tool: np.ndarray, p_tool: np.ndarray, R_target: np.ndarray,
 
 
 def _ljacinv_se3(e: np.ndarray) -> np.ndarray:
-    """Mink's ``SE3.ljacinv`` (m, 6, 6) at tangents e (m, 6) = [v, ω]."""
+    """Mink's ``se3_jlog`` as its frame task takes it (m, 6, 6), at task errors e (m, 6) = [v, ω].
+
+    ``SE3.ljacinv(e)``; the identity where |ω|² is below mink's EPS, as
+    mink's (so its small-angle series never apply).
+    """
     v, w = e[:, :3], e[:, 3:]
     t2 = np.einsum("mi,mi->m", w, w)
-    theta = np.sqrt(t2)
     small = t2 < _EPS
-    ts = np.where(small, 1.0, theta)
-    t2s = np.where(small, 1.0, t2)
-    t4 = t2s * t2s
-    s, c = np.sin(ts), np.cos(ts)
-    beta = np.where(small, (1.0 / 12.0) * (1.0 + t2 / 60.0 * (1.0 + t2 / 42.0 * (1.0 + t2 / 40.0))),
-                    (1.0 - ts * s / (2.0 * (1.0 - c))) / t2s)
-    Wk = _skew(w)
-    Jinv = np.eye(3) - 0.5 * Wk + beta[:, None, None] * (Wk @ Wk)
-    B = np.where(small, 1.0 / 6.0 + t2 / 120.0, (ts - s) / (t2s * ts))
-    C = np.where(small, -1.0 / 24.0 + t2 / 720.0, (1.0 - 0.5 * t2s - c) / t4)
-    D = np.where(small, -1.0 / 60.0, (2.0 * ts - 3.0 * s + ts * c) / (2.0 * t4 * ts))
+    t2 = np.where(small, 1.0, t2)  # any value: replaced by the identity below
+    theta = np.sqrt(t2)
+    s, c = np.sin(theta), np.cos(theta)
+    beta = (1.0 - theta * s / (2.0 * (1.0 - c))) / t2
+    W = _skew(w)
+    Jinv = np.eye(3) - 0.5 * W + beta[:, None, None] * (W @ W)
+    t4 = t2 * t2
+    B = (theta - s) / (t2 * theta)
+    C = (1.0 - 0.5 * t2 - c) / t4
+    D = (2.0 * theta - 3.0 * s + theta * c) / (2.0 * t4 * theta)
     V = _skew(v)
-    VW = V @ Wk
+    VW = V @ W
     WV = VW.transpose(0, 2, 1)
-    WVW = WV @ Wk
-    VWW = VW @ Wk
+    WVW = WV @ W
+    VWW = VW @ W
     Q = (0.5 * V + B[:, None, None] * (WV + VW + WVW)
          - C[:, None, None] * (VWW - VWW.transpose(0, 2, 1) - 3.0 * WVW)
-         + D[:, None, None] * (WVW @ Wk + Wk @ WVW))
+         + D[:, None, None] * (WVW @ W + W @ WVW))
     out = np.zeros((e.shape[0], 6, 6))
     out[:, :3, :3] = Jinv
     out[:, :3, 3:] = -Jinv @ Q @ Jinv
     out[:, 3:, 3:] = Jinv
-    out[small] = np.eye(6)  # mink's se3_jlog below its EPS
+    out[small] = np.eye(6)
     return out
 
 
@@ -181,6 +181,14 @@ class BatchArmIK:
     Args:
         ik: The ArmIK whose model, limits and home this runs.
         arm: The arm that moves.
+
+    Attributes:
+        row_iterations: Iterations that solved a QP with collision rows (DAQP).
+        fallback_iterations: Iterations that took ArmIK's own mink step.
+
+    Raises:
+        ModelError: If the arm's joints are not seven consecutive qpos
+            entries, one dof each.
     """
 
     def __init__(self, ik: ArmIK, arm: str) -> None:
@@ -195,55 +203,51 @@ class BatchArmIK:
         data = mujoco.MjData(model)
         data.qpos[:] = ik.home
         mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)  # mj_jac of the other arm's bodies at home
         top = int(model.body_parentid[root])
         self._R_top, self._p_top = data.xmat[top].reshape(3, 3).copy(), data.xpos[top].copy()
         joints = names.arm_joints(arm)
-        self._qadr = np.array([model.joint(j).qposadr[0] for j in joints])
+        qadr = np.array([model.joint(j).qposadr[0] for j in joints])
         self._dofs = np.array([model.joint(j).dofadr[0] for j in joints])
-        self._local = []  # per body: (pos, R, joint index or -1, axis, anchor, ref)
+        if (model.nq != model.nv or not np.array_equal(qadr, self._dofs)
+                or not np.array_equal(qadr, qadr[0] + np.arange(7))):
+            raise ModelError(f"the {arm} arm's joints are not 7 consecutive one-dof qpos entries")
+        self._arm = slice(int(qadr[0]), int(qadr[0]) + 7)  # its qpos and dofs
+        self._off_arm = np.setdiff1d(np.arange(model.nv), self._dofs)
+        self._local = []  # per body: (pos, R, joint index or -1, axis, anchor, ref, K, K²)
         for b in bodies:
-            R = np.zeros(9)
-            mujoco.mju_quat2Mat(R, model.body_quat[b])
-            pos, R = model.body_pos[b].copy(), R.reshape(3, 3)
-            j, axis, anchor, ref = -1, None, None, 0.0
+            pos, R = model.body_pos[b].copy(), quat_to_matrix(model.body_quat[b])
+            j, axis, anchor, ref, K = -1, None, None, 0.0, None
             for jid in range(int(model.body_jntadr[b]),
                              int(model.body_jntadr[b]) + int(model.body_jntnum[b])):
                 axis = model.jnt_axis[jid] / np.linalg.norm(model.jnt_axis[jid])
                 anchor = model.jnt_pos[jid].copy()
                 adr = int(model.jnt_qposadr[jid])
                 ref = float(model.qpos0[adr])
-                if adr in self._qadr:
-                    j = int(np.flatnonzero(self._qadr == adr)[0])
+                if adr in qadr:
+                    j = adr - int(qadr[0])
+                    K = _skew(axis[None])[0]
                 else:  # a finger slide: fixed at home
                     pos = pos + R @ axis * (ik.home[adr] - ref)
-            self._local.append((pos, R, j, axis, anchor, ref))
+            self._local.append((pos, R, j, axis, anchor, ref, K, None if K is None else K @ K))
         site = model.site(names.tool_site(arm)).id
         self._site_body = slot[int(model.site_bodyid[site])]
-        R = np.zeros(9)
-        mujoco.mju_quat2Mat(R, model.site_quat[site])
-        self._site_pos, self._site_R = model.site_pos[site].copy(), R.reshape(3, 3)
-        self._lower, self._upper = model.jnt_range[[model.joint(j).id for j in joints]].T
-        self._speed_step = np.array([JOINT_SPEEDS[j] for j in joints]) * IK_DT
-        self._home = ik.home[self._qadr].copy()
+        self._site_pos = model.site_pos[site].copy()
+        self._site_R = quat_to_matrix(model.site_quat[site])
+        self._box, self._collision = ik._limits
         self.clearance = _clearance(ik, arm, bodies)
         # For collision_rows: the other geoms at home, the moving ones written per configuration.
         self._scratch = data
-        self._moving_geoms = np.array([g for g in range(model.ngeom)
-                                       if int(model.geom_bodyid[g]) in slot], dtype=np.int64)
-        self._geom_body = np.array([slot[int(model.geom_bodyid[g])] for g in self._moving_geoms])
-        self._geom_pos = model.geom_pos[self._moving_geoms].copy()
-        quat = model.geom_quat[self._moving_geoms]
-        self._geom_R = np.stack([_quat_matrix(qt) for qt in quat])
+        clearance = self.clearance
+        self._geom_R = np.stack([quat_to_matrix(model.geom_quat[g]) for g in clearance.geoms])
         joint_bodies = [int(model.jnt_bodyid[model.joint(j).id]) for j in joints]
         self._upstream = np.array([[descends(model, b, jb) for jb in joint_bodies]
                                    for b in bodies])
-        pairs = self.clearance.pairs
-        self._pair_geoms = pairs.tolist()
-        self._pair_b1 = np.array([slot.get(int(model.geom_bodyid[g]), -1) for g in pairs[:, 0]])
-        self._pair_b2 = np.array([slot.get(int(model.geom_bodyid[g]), -1) for g in pairs[:, 1]])
-        geom_slot = {int(g): k for k, g in enumerate(self._moving_geoms)}
-        self._pair_slot1 = [geom_slot.get(int(g), -1) for g in pairs[:, 0]]
-        self._pair_slot2 = [geom_slot.get(int(g), -1) for g in pairs[:, 1]]
+        self._pair_geoms = clearance.pairs.tolist()
+        slots = clearance.pair_slots
+        self._pair_slots = slots.tolist()
+        # Each end's body's place in ``bodies`` (−1: a fixed end).
+        self._pair_bodies = np.where(slots >= 0, clearance.geom_body[np.maximum(slots, 0)], -1)
         arm_dofs = set(self._dofs.tolist())
 
         def other_dofs(body: int) -> bool:  # a joint above the body that is not the arm's
@@ -257,27 +261,13 @@ class BatchArmIK:
         # A pair with the other arm (at home) has row entries on its joints too
         # (collision_rows takes them from mj_jac at home); one with a gripper
         # finger of the moving arm is left to mink's full step.
-        self._pair_fixed_jac = [(slot1 < 0 and other_dofs(int(model.geom_bodyid[g1])),
-                                 slot2 < 0 and other_dofs(int(model.geom_bodyid[g2])))
-                                for (g1, g2), slot1, slot2 in zip(
-                                    self._pair_geoms, self._pair_b1.tolist(),
-                                    self._pair_b2.tolist(), strict=True)]
-        self._pair_unsupported = [
-            (slot1 >= 0 and other_dofs(int(model.geom_bodyid[g1])))
-            or (slot2 >= 0 and other_dofs(int(model.geom_bodyid[g2])))
-            for (g1, g2), slot1, slot2 in zip(self._pair_geoms, self._pair_b1.tolist(),
-                                              self._pair_b2.tolist(), strict=True)]
-        mujoco.mj_comPos(model, data)  # mj_jac of the other arm's bodies at home
+        off = np.array([[other_dofs(int(model.geom_bodyid[g])) for g in pair]
+                        for pair in self._pair_geoms], dtype=bool).reshape(-1, 2)
+        self._pair_fixed_jac = (off & (slots < 0)).tolist()
+        self._pair_unsupported = np.any(off & (slots >= 0), axis=1).tolist()
         self._jac = np.zeros((3, model.nv))
-        self._off_arm = np.setdiff1d(np.arange(model.nv), self._dofs)
-        ik.configuration.update(ik.home)
-        box = ik._limits[0].compute_qp_inequalities(ik.configuration, IK_DT)
-        limited = ik._limits[0]._rows
-        self._up_home, self._down_home = np.full(model.nv, np.inf), np.full(model.nv, np.inf)
-        self._up_home[limited] = box.h[: limited.size]
-        self._down_home[limited] = box.h[limited.size:]
-        self.row_iterations = 0
         self._box_rows = np.vstack([np.eye(7), -np.eye(7)])
+        self.row_iterations = 0
         self.fallback_iterations = 0
 
     def frames(self, q: np.ndarray):
@@ -290,20 +280,19 @@ class BatchArmIK:
         R_all = np.empty((m, len(self._bodies), 3, 3))
         p_all = np.empty((m, len(self._bodies), 3))
         axes, anchors = np.empty((m, 7, 3)), np.empty((m, 7, 3))
-        for k, (pos, Rl, j, axis, anchor, ref) in enumerate(self._local):
+        for k, (pos, Rl, j, axis, anchor, ref, K, K2) in enumerate(self._local):
             if self._parent[k] < 0:
-                R, p = np.broadcast_to(self._R_top @ Rl, (m, 3, 3)), self._R_top @ pos + self._p_top
-                p = np.broadcast_to(p, (m, 3))
+                R = np.broadcast_to(self._R_top @ Rl, (m, 3, 3))
+                p = np.broadcast_to(self._R_top @ pos + self._p_top, (m, 3))
             else:
                 Rp, pp = R_all[:, self._parent[k]], p_all[:, self._parent[k]]
                 R, p = Rp @ Rl, pp + Rp @ pos
             if j >= 0:
                 a = p + R @ anchor
                 axes[:, j], anchors[:, j] = R @ axis, a
-                K = _skew(axis[None])[0]
                 angle = q[:, j] - ref
                 R = R @ (np.eye(3) + np.sin(angle)[:, None, None] * K
-                         + (1.0 - np.cos(angle))[:, None, None] * (K @ K))
+                         + (1.0 - np.cos(angle))[:, None, None] * K2)
                 p = a - R @ anchor
             R_all[:, k], p_all[:, k] = R, p
         return R_all, p_all, axes, anchors
@@ -313,13 +302,15 @@ class BatchArmIK:
         R, p = R_body[:, self._site_body], p_body[:, self._site_body]
         return R @ self._site_R, p + R @ self._site_pos
 
-    def box_problem(self, q: np.ndarray, q_posture: np.ndarray, e: np.ndarray,
+    def box_problem(self, qpos: np.ndarray, q_posture: np.ndarray, e: np.ndarray,
                     R_tool: np.ndarray, p_tool: np.ndarray, axes: np.ndarray,
                     anchors: np.ndarray):
         """ArmIK's QP of one iteration without collision rows: ``(H, c, lower, upper)``.
 
-        Over the arm's joint steps Δq (m, 7) [rad]: ``½ Δqᵀ H Δq + cᵀ Δq`` within
-        ``lower <= Δq <= upper`` (mink's objective, JointBoxLimit's box).
+        Over the arm's joint steps Δq (m, 7) [rad] at robot configurations
+        ``qpos`` (m, nq): ``½ Δqᵀ H Δq + cᵀ Δq`` within ``lower <= Δq <= upper``
+        (mink's objective, JointBoxLimit's box); ``q_posture`` (m, 7) is the
+        posture task's target.
         """
         jac = np.concatenate([np.cross(axes, p_tool[:, None] - anchors), axes], axis=2)
         Rt = R_tool.transpose(0, 2, 1)
@@ -330,10 +321,10 @@ class BatchArmIK:
         H = J.transpose(0, 2, 1) @ J
         H += (_POSTURE_COST * _POSTURE_COST) * np.eye(7)
         H += (IK_DAMPING + mu)[:, None, None] * np.eye(7)
-        c = np.einsum("mi,mij->mj", e, J) + (_POSTURE_COST * _POSTURE_COST) * (q - q_posture)
-        up = np.minimum(self._speed_step, _LIMIT_GAIN * (self._upper - q))
-        down = np.minimum(self._speed_step, _LIMIT_GAIN * (q - self._lower))
-        return H, c, -down, up
+        c = (np.einsum("mi,mij->mj", e, J)
+             + (_POSTURE_COST * _POSTURE_COST) * (qpos[:, self._arm] - q_posture))
+        down, up = self._box.step_bounds(qpos, IK_DT)
+        return H, c, -down[:, self._arm], up[:, self._arm]
 
     def collision_rows(self, R_body: np.ndarray, p_body: np.ndarray, axes: np.ndarray,
                        anchors: np.ndarray) -> list[tuple[np.ndarray, np.ndarray] | None]:
@@ -357,34 +348,34 @@ class BatchArmIK:
             on its joints), or None where a gripper finger of the moving arm
             is in a pair: there only mink's full step is ArmIK's.
         """
-        data, model, limit = self._scratch, self.ik.model, self.ik._limits[1]
+        data, model, limit = self._scratch, self.ik.model, self._collision
         distmax = limit.collision_detection_distance
-        m = len(p_body)
-        near = self.clearance.candidates(R_body, p_body)
-        R_geom = (R_body[:, self._geom_body] @ self._geom_R).reshape(m, -1, 9)
-        p_geom = p_body[:, self._geom_body] + np.einsum(
-            "mkij,kj->mki", R_body[:, self._geom_body], self._geom_pos)
+        m, nv = len(p_body), model.nv
+        clearance = self.clearance
+        near = clearance.candidates(R_body, p_body)
+        R_geom = (R_body[:, clearance.geom_body] @ self._geom_R).reshape(m, -1, 9)
+        p_geom = p_body[:, clearance.geom_body] + np.einsum(
+            "mkij,kj->mki", R_body[:, clearance.geom_body], clearance.geom_pos)
         fromto = np.zeros(6)
         hit, dists, ends = [], [], []
-        other = set()
+        unsupported = set()
         for i, k in near.tolist():
-            g1, g2 = self._pair_geoms[k]
-            for g, slot in ((g1, self._pair_slot1[k]), (g2, self._pair_slot2[k])):
+            pair = self._pair_geoms[k]
+            for g, slot in zip(pair, self._pair_slots[k], strict=True):
                 if slot >= 0:
                     data.geom_xpos[g] = p_geom[i, slot]
                     data.geom_xmat[g] = R_geom[i, slot]
-            dist = mujoco.mj_geomDistance(model, data, g1, g2, distmax, fromto)
+            dist = mujoco.mj_geomDistance(model, data, pair[0], pair[1], distmax, fromto)
             if abs(dist - distmax) < 1e-12:
                 continue
             if self._pair_unsupported[k]:
-                other.add(i)
+                unsupported.add(i)
             hit.append((i, k))
             dists.append(dist)
             ends.append(fromto.copy())
-        nv = model.nv
         if not hit:
             return [(np.zeros((0, nv)), np.zeros(0))] * m
-        hit, dist, ends = np.array(hit), np.array(dists), np.array(ends)
+        hit, ends = np.array(hit), np.array(ends)
         normal = ends[:, 3:] - ends[:, :3]
         length = np.linalg.norm(normal, axis=1)
         # As mju_normalize3: (1, 0, 0) where the witness points coincide.
@@ -392,55 +383,48 @@ class BatchArmIK:
                           normal / np.maximum(length, _MINVAL)[:, None])
         # n · (J(p₂) − J(p₁)), J(p) = a_j × (p − o_j) over the joints upstream of p's body.
         rows = np.zeros((len(hit), nv))
-        for j, k in enumerate(hit[:, 1].tolist()):  # the other arm's end, at home
-            for fixed, g, point, sign in (
-                    (self._pair_fixed_jac[k][1], self._pair_geoms[k][1], ends[j, 3:], 1.0),
-                    (self._pair_fixed_jac[k][0], self._pair_geoms[k][0], ends[j, :3], -1.0)):
+        for j, k in enumerate(hit[:, 1].tolist()):  # an end on the other arm, at home
+            for end, (g, fixed) in enumerate(zip(self._pair_geoms[k], self._pair_fixed_jac[k],
+                                                 strict=True)):
                 if fixed:
+                    point = ends[j, 3 * end: 3 * end + 3]
                     mujoco.mj_jac(model, data, self._jac, None, point, model.geom_bodyid[g])
-                    rows[j] += sign * (normal[j] @ self._jac)
-        arm_rows = rows[:, self._dofs]
-        for body, point, sign in ((self._pair_b2[hit[:, 1]], ends[:, 3:], 1.0),
-                                  (self._pair_b1[hit[:, 1]], ends[:, :3], -1.0)):
+                    rows[j] += (1.0 if end else -1.0) * (normal[j] @ self._jac)
+        for end, sign in ((1, 1.0), (0, -1.0)):  # the ends on the moving arm
+            body = self._pair_bodies[hit[:, 1], end]
             moving = body >= 0
             if moving.any():
-                r = point[moving, None] - anchors[hit[moving, 0]]  # (h, 7, 3)
-                n = normal[moving, None]
-                a = axes[hit[moving, 0]]
-                triple = (n[..., 0] * (a[..., 1] * r[..., 2] - a[..., 2] * r[..., 1])
-                          + n[..., 1] * (a[..., 2] * r[..., 0] - a[..., 0] * r[..., 2])
-                          + n[..., 2] * (a[..., 0] * r[..., 1] - a[..., 1] * r[..., 0]))
-                arm_rows[moving] += sign * np.where(self._upstream[body[moving]], triple, 0.0)
-        rows[:, self._dofs] = arm_rows
-        d_min = limit.minimum_distance_from_collisions
-        bound = np.where(dist > d_min, limit.gain * (dist - d_min) / IK_DT, 0.0)
-        bound = bound + limit.bound_relaxation
-        rows *= np.where(dist >= 0, -1.0, 1.0)[:, None]
+                r = ends[moving, None, 3 * end: 3 * end + 3] - anchors[hit[moving, 0]]
+                triple = np.einsum("hji,hi->hj", np.cross(axes[hit[moving, 0]], r),
+                                   normal[moving])
+                rows[np.ix_(np.flatnonzero(moving), self._dofs)] += sign * np.where(
+                    self._upstream[body[moving]], triple, 0.0)
+        bound, sign = limit.row_bounds(np.array(dists), IK_DT)
+        rows *= sign[:, None]
         cuts = np.searchsorted(hit[:, 0], np.arange(1, m))  # hits come sorted by configuration
-        return [None if i in other else (G, h) for i, (G, h) in enumerate(
+        return [None if i in unsupported else (G, h) for i, (G, h) in enumerate(
             zip(np.split(rows, cuts), np.split(bound, cuts), strict=True))]
 
-    def _row_step(self, H, c, lower, upper, G, h, e, full: bool):
+    def _row_step(self, H, c, lower, upper, G, h, qpos, e, full: bool):
         """ArmIK's QP with collision rows (DAQP, as mink): Δq (7,), or (nv,) if ``full``.
 
         ``full``: some row has entries off the arm, so the QP is over every
-        degree of freedom, as mink's (the others at home: posture cost,
-        damping and the joint box there).
+        degree of freedom at ``qpos`` (nq,), as mink's (the others: posture
+        cost, damping and the joint box).
         """
         if full:
             nv = self.ik.model.nv
             Hf = np.diag(np.full(nv, _POSTURE_COST * _POSTURE_COST + IK_DAMPING + float(e @ e)))
-            Hf[np.ix_(self._dofs, self._dofs)] = H
+            Hf[self._arm, self._arm] = H
             cf = np.zeros(nv)
-            cf[self._dofs] = c
-            up, down = self._up_home.copy(), self._down_home.copy()
-            up[self._dofs], down[self._dofs] = upper, -lower
+            cf[self._arm] = c
+            down, up = self._box.step_bounds(qpos, IK_DT)
             box = np.isfinite(up)
             eye = np.eye(nv)[box]
             H, c, G = Hf, cf, np.vstack([eye, -eye, G])
             h = np.concatenate([up[box], down[box], h])
         else:
-            G = np.vstack([self._box_rows, G[:, self._dofs]])
+            G = np.vstack([self._box_rows, G[:, self._arm]])
             h = np.concatenate([upper, -lower, h])
         x, _, flag, _ = daqp.solve(H, c, G, h, np.full(h.size, -1e30),
                                    np.zeros(h.size, dtype=np.intc))
@@ -460,15 +444,15 @@ class BatchArmIK:
         """
         T = np.round(np.asarray(T, dtype=np.float64), 12) + 0.0  # as ArmIK.solve
         m, n = T.shape[:2]
-        ik, nq = self.ik, self.ik.model.nq  # = nv: hinges and slides (JointBoxLimit)
+        ik, home = self.ik, self.ik.home
         Q = np.full((m, n, 7), np.nan)
         PE, RE = np.full((m, n), np.nan), np.full((m, n), np.nan)
         failed = np.full(m, -1)
         first = np.zeros(m, dtype=np.int64)
-        q = np.tile(self._home, (m, 1))
+        qpos = np.tile(home, (m, 1))  # each chain's robot (the other arm at home, or moved)
+        q = qpos[:, self._arm]  # a view: its arm
         posture = q.copy()
-        qfull = np.tile(ik.home, (m, 1))
-        dirty = np.zeros(m, dtype=bool)  # a mink step moved a joint of another arm
+        dirty = np.zeros(m, dtype=bool)  # a QP or mink step moved a joint of another arm
         waypoint = np.zeros(m, dtype=np.int64)
         used = np.zeros(m, dtype=np.int64)
         budget = np.full(m, first_iterations)
@@ -483,10 +467,7 @@ class BatchArmIK:
         for k, key in enumerate(keys):
             if key in _FIRST:
                 _FIRST.move_to_end(key)
-                q_k, converged, used[k] = _FIRST[key]
-                q[k] = q_k
-                qfull[k, self._qadr] = q_k
-                known[k] = converged
+                q[k], known[k], used[k] = _FIRST[key]
         while active.any():
             A = np.flatnonzero(active)
             R_body, p_body, axes, anchors = self.frames(q[A])
@@ -522,27 +503,26 @@ class BatchArmIK:
                     if len(_FIRST) > SOLVE_CACHE_SIZE:
                         _FIRST.popitem(last=False)
                 known[f] = -1
-                Q[f, waypoint[f]] = q[A[t]]
+                Q[f, waypoint[f]] = q[f]
                 PE[f, waypoint[f]], RE[f, waypoint[f]] = pos[ends], rot[ends]
                 solves += f.size
                 total += int(used[f].sum())
-                fail = ~converged[ends]
+                fail = ~ended
                 failed[f[fail]] = waypoint[f[fail]]
                 last = ~fail & (waypoint[f] == n - 1)
                 active[f[fail | last]] = False
-                nxt = f[~fail & ~last]
+                nxt = f[~fail & ~last]  # the next solve: from here, the other arm at home
                 waypoint[nxt] += 1
                 used[nxt], budget[nxt], count[nxt] = 0, iterations, 0
                 posture[nxt] = q[nxt]
-                qfull[nxt] = ik.home
-                qfull[nxt[:, None], self._qadr] = q[nxt]
+                qpos[np.ix_(nxt, self._off_arm)] = home[self._off_arm]
                 dirty[nxt] = False
                 todo = t[~fail & ~last]
             if not step.any():
                 continue
             t = np.flatnonzero(step)
             s = A[t]
-            H, c, lower, upper = self.box_problem(q[s], posture[s], e[t], R_tool[t], p_tool[t],
+            H, c, lower, upper = self.box_problem(qpos[s], posture[s], e[t], R_tool[t], p_tool[t],
                                                   axes[t], anchors[t])
             # From all free, DAQP's tolerance: DAQP's point where the optimum is near a bound.
             dq, _ = solve_box_qp(H, c, lower, upper, None, _DAQP_PRIMAL_TOLERANCE)
@@ -552,36 +532,29 @@ class BatchArmIK:
                     clear[i] = False
                     continue
                 G, h = r
-                if not G.shape[0] or np.all(G[:, self._dofs] @ dq[i] <= h):
+                if not G.shape[0] or np.all(G[:, self._arm] @ dq[i] <= h):
                     continue  # the box's optimum satisfies the rows: it is the optimum
                 full = np.any(G[:, self._off_arm] != 0.0)
-                x = self._row_step(H[i], c[i], lower[i], upper[i], G, h, e[t[i]], full)
+                x = self._row_step(H[i], c[i], lower[i], upper[i], G, h, qpos[s[i]], e[t[i]],
+                                   full)
                 if x is None:  # let mink say why
                     clear[i] = False
                     continue
                 self.row_iterations += 1
                 if full:
-                    chain = s[i]
-                    qfull[chain, self._off_arm] += x[self._off_arm] / IK_DT * IK_DT
-                    dirty[chain] |= bool(np.any(x[self._off_arm] != 0.0))
-                    x = x[self._dofs]
+                    qpos[s[i], self._off_arm] += x[self._off_arm] / IK_DT * IK_DT
+                    dirty[s[i]] |= bool(np.any(x[self._off_arm] != 0.0))
+                    x = x[self._arm]
                 dq[i] = x
-            if clear.any():
-                c = s[clear]
-                velocity = dq[clear] / IK_DT
-                q[c] += velocity * IK_DT  # as mink integrates the velocity it returns
-                qfull[c[:, None], self._qadr] = q[c]
+            moved = s[clear]
+            q[moved] += dq[clear] / IK_DT * IK_DT  # as mink integrates the velocity it returns
             for chain in s[~clear]:
                 target = np.eye(4)
                 target[:3] = T[chain, waypoint[chain], :3]
-                post = ik.home.copy()
-                post[self._qadr] = posture[chain]
-                velocity = ik.velocity(self.arm, qfull[chain], target, post)
-                qfull[chain] += velocity * IK_DT
-                q[chain] = qfull[chain, self._qadr]
-                others = np.ones(nq, dtype=bool)
-                others[self._qadr] = False
-                dirty[chain] |= bool(np.any(qfull[chain, others] != ik.home[others]))
+                post = home.copy()
+                post[self._arm] = posture[chain]
+                qpos[chain] += ik.velocity(self.arm, qpos[chain], target, post) * IK_DT
+                dirty[chain] |= bool(np.any(qpos[chain, self._off_arm] != home[self._off_arm]))
                 self.fallback_iterations += 1
             used[s] += 1
         return ChainBatch(Q, PE, RE, failed, first, solves, total)

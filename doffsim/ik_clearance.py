@@ -36,6 +36,7 @@ import mujoco
 import numpy as np
 
 from doffsim.errors import ModelError
+from doffsim.geometry import quat_to_matrix
 
 #: Spacing of the distance grid [m]: the Lipschitz bound loses at most half a
 #: cell diagonal (52 mm at 60 mm). Coarser makes step 2 check more pairs;
@@ -120,9 +121,7 @@ def _cover(model: mujoco.MjModel, geom: int) -> tuple[np.ndarray, np.ndarray]:
     A capsule or cylinder gets k = ⌈2h / r⌉ spheres along its axis.
     """
     kind, size = int(model.geom_type[geom]), model.geom_size[geom]
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, model.geom_quat[geom])
-    axis = R.reshape(3, 3)[:, 2]
+    axis = quat_to_matrix(model.geom_quat[geom])[:, 2]
     if kind in (_CAPSULE, _CYLINDER) and size[1] > 0.0:
         r, h = float(size[0]), float(size[1])
         k = max(1, math.ceil(2.0 * h / r))
@@ -167,19 +166,23 @@ class ClearanceBound:
         data = mujoco.MjData(model)
         data.qpos[:] = qpos_fixed
         mujoco.mj_kinematics(model, data)
-        # Moving geoms: body slot, centre in the body, bounding radius.
-        self._geom_body = np.array([index[int(model.geom_bodyid[g])] for g in moving])
-        self._geom_pos = model.geom_pos[moving].copy()
+        #: The moving geoms (g,), ascending; their bodies' places in ``bodies`` (g,)
+        #: and centres in those bodies (g, 3) [m].
+        self.geoms = np.array(moving, dtype=np.int64)
+        self.geom_body = np.array([index[int(model.geom_bodyid[g])] for g in moving],
+                                  dtype=np.int64)
+        self.geom_pos = model.geom_pos[moving].copy()
+        #: Each pair's two geoms' places in :attr:`geoms`, −1 for a fixed one (p, 2).
+        self.pair_slots = np.array([[slot.get(g, -1) for g in pair] for pair in
+                                    self.pairs.tolist()], dtype=np.int64).reshape(-1, 2)
         self._geom_radius = model.geom_rbound[moving].copy()
         # Step 2's per-pair table: the moving end (first), and the other end's
         # slot if it moves too, else its shape where it stands.
-        a_moving = np.array([a in slot for a in self.pairs[:, 0].tolist()], dtype=bool)
-        first = np.where(a_moving, self.pairs[:, 0], self.pairs[:, 1])
-        second = np.where(a_moving, self.pairs[:, 1], self.pairs[:, 0])
-        self._pair_first = np.array([slot[g] for g in first.tolist()], dtype=np.int64)
-        self._pair_second = np.array([slot.get(g, -1) for g in second.tolist()], dtype=np.int64)
-        self._second = geom_set(model, data, second)
-        self._second_radius = model.geom_rbound[second].copy()
+        a_moving = self.pair_slots[:, 0] >= 0
+        self._pair_first = np.where(a_moving, self.pair_slots[:, 0], self.pair_slots[:, 1])
+        self._pair_second = np.where(a_moving, self.pair_slots[:, 1], self.pair_slots[:, 0])
+        self._second = geom_set(model, data, np.where(a_moving, self.pairs[:, 1],
+                                                      self.pairs[:, 0]))
         # The pairs of each moving geom (as first end), CSR.
         order = np.argsort(self._pair_first, kind="stable")
         self._pairs_by_geom = order
@@ -278,19 +281,19 @@ class ClearanceBound:
         if not pairs.size:
             return np.zeros((0, 2), dtype=np.int64)
         k1 = self._pair_first[pairs]
-        b1 = self._geom_body[k1]
+        b1 = self.geom_body[k1]
         c1 = p_body[entry_row, b1] + np.einsum("kij,kj->ki", R_body[entry_row, b1],
-                                               self._geom_pos[k1])
+                                               self.geom_pos[k1])
         other = self._second
         gap = paired_distances(c1, GeomSet(other.pos[pairs], other.R[pairs], other.size[pairs],
                                            other.kind[pairs], other.rbound[pairs]))
         moving2 = second >= 0
         if moving2.any():  # the other end's bounding sphere where it is now
             k2, r2 = second[moving2], entry_row[moving2]
-            b2 = self._geom_body[k2]
-            c2 = p_body[r2, b2] + np.einsum("kij,kj->ki", R_body[r2, b2], self._geom_pos[k2])
+            b2 = self.geom_body[k2]
+            c2 = p_body[r2, b2] + np.einsum("kij,kj->ki", R_body[r2, b2], self.geom_pos[k2])
             gap[moving2] = (np.linalg.norm(c1[moving2] - c2, axis=1)
-                            - self._second_radius[pairs[moving2]])
+                            - other.rbound[pairs[moving2]])
         bound = gap - self._geom_radius[k1]
         maybe = bound <= self.distance
         out = np.stack([entry_row[maybe], pairs[maybe]], axis=1)

@@ -46,25 +46,31 @@ class NearCollisionLimit(mink.CollisionAvoidanceLimit):
         """The rows (``G Δq <= h``) of mink's limit for the pairs within the detection distance."""
         model, data = self.model, configuration.data
         distmax = self.collision_detection_distance
-        rows, bounds = [], []
+        rows, dists = [], []
         pairs = self._pairs
         for idx in pairs.near(data):
             g1, g2 = int(pairs.geom1[idx]), int(pairs.geom2[idx])
             dist = mujoco.mj_geomDistance(model, data, g1, g2, distmax, self._fromto)
             if abs(dist - distmax) < 1e-12:  # farther than distmax (mink's test)
                 continue
-            row = compute_contact_normal_jacobian(
-                model, data, g1, g2, self._fromto, self._normal, self._jac1, self._jac2)
-            if dist > self.minimum_distance_from_collisions:
-                bound = (self.gain * (dist - self.minimum_distance_from_collisions) / dt
-                         + self.bound_relaxation)
-            else:
-                bound = self.bound_relaxation
-            rows.append((-1.0 if dist >= 0 else 1.0) * row)
-            bounds.append(bound)
+            rows.append(compute_contact_normal_jacobian(
+                model, data, g1, g2, self._fromto, self._normal, self._jac1, self._jac2))
+            dists.append(dist)
         if not rows:
             return mink.Constraint()
-        return mink.Constraint(G=np.array(rows), h=np.array(bounds))
+        bounds, signs = self.row_bounds(np.array(dists), dt)
+        return mink.Constraint(G=signs[:, None] * np.array(rows), h=bounds)
+
+    def row_bounds(self, dist: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Mink's bound ``h`` (k,) and row sign (k,) of pairs at distances ``dist`` (k,) [m].
+
+        ``h = gain (d − d_min) / dt + relaxation`` (``relaxation`` within
+        ``d_min``); the normal row is negated unless the geoms overlap.
+        """
+        d_min = self.minimum_distance_from_collisions
+        bounds = np.where(dist > d_min, self.gain * (dist - d_min) / dt + self.bound_relaxation,
+                          self.bound_relaxation)
+        return bounds, np.where(dist >= 0, -1.0, 1.0)
 
 
 class JointBoxLimit(mink.Limit):
@@ -110,17 +116,26 @@ class JointBoxLimit(mink.Limit):
         # cached for the dt they were computed at.
         self._step_dt = self._step = self._step_cfg = None
 
+    def step_bounds(self, qpos: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """The box ``−down <= Δq <= up`` at configurations ``qpos`` (..., nq): ``(down, up)``.
+
+        Both (..., nv) [rad or m], ``inf`` on degrees of freedom without limits.
+        """
+        if dt != self._step_dt:
+            step = self._speed * dt
+            self._step, self._step_cfg, self._step_dt = step, step[self._cfg], dt
+        q = qpos[..., self._cfg_q]
+        up = np.broadcast_to(self._step, (*q.shape[:-1], self._step.size)).copy()
+        down = up.copy()
+        up[..., self._cfg] = np.minimum(self._step_cfg, self.gain * (self._upper - q))
+        down[..., self._cfg] = np.minimum(self._step_cfg, self.gain * (q - self._lower))
+        return down, up
+
     def compute_qp_inequalities(self, configuration: mink.Configuration,
                                 dt: float) -> mink.Constraint:
         """``G Δq <= h`` with ``G = [I; -I]`` over the limited degrees of freedom."""
         if not self._rows.size:
             return mink.Constraint()
-        if dt != self._step_dt:
-            step = self._speed * dt
-            self._step, self._step_cfg, self._step_dt = step, step[self._cfg], dt
-        q = configuration.data.qpos[self._cfg_q]  # read only (mink's ``q`` copies all of it)
-        up = self._step.copy()
-        down = self._step.copy()
-        up[self._cfg] = np.minimum(self._step_cfg, self.gain * (self._upper - q))
-        down[self._cfg] = np.minimum(self._step_cfg, self.gain * (q - self._lower))
+        # data.qpos, read only (mink's ``q`` copies all of it).
+        down, up = self.step_bounds(configuration.data.qpos, dt)
         return mink.Constraint(G=self._G, h=np.concatenate([up[self._rows], down[self._rows]]))

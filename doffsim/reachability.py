@@ -74,6 +74,7 @@ import numpy as np
 from scipy import ndimage
 
 from doffsim.errors import InvalidValueError, ModelError, unknown_name
+from doffsim.geometry import quat_to_matrix
 from doffsim.paths import cache_dir
 from doffsim.robot import names
 from doffsim.robot.baxter import check_tools, load_baxter_spec
@@ -136,12 +137,6 @@ DEFAULT_SETTINGS = ReachabilitySettings()
 
 # --------------------------------------------------------------------------
 # Vectorised forward kinematics of one arm.
-
-
-def _quat_to_matrix(quat: np.ndarray) -> np.ndarray:
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, np.asarray(quat, dtype=np.float64))
-    return R.reshape(3, 3)
 
 
 @dataclass(frozen=True)
@@ -345,13 +340,13 @@ def arm_kinematics(model: mujoco.MjModel, arm: str, tool: str = "gripper") -> Ar
         tool=tool,
         T_world_root=_body_pose(model, data, int(model.body_parentid[links[0]])),
         link_pos=np.array([model.body_pos[b] for b in links]),
-        link_rot=np.array([_quat_to_matrix(model.body_quat[b]) for b in links]),
+        link_rot=np.array([quat_to_matrix(model.body_quat[b]) for b in links]),
         joint_of_link=np.array(joint_of_link),
         joint_pos=model.jnt_pos[ids].copy(),
         joint_axis=model.jnt_axis[ids] / np.linalg.norm(model.jnt_axis[ids], axis=1, keepdims=True),
         joint_ref=model.qpos0[model.jnt_qposadr[ids]].copy(),
         site_pos=model.site_pos[site].copy(),
-        site_rot=_quat_to_matrix(model.site_quat[site]),
+        site_rot=quat_to_matrix(model.site_quat[site]),
         limits=model.jnt_range[ids].copy(),
         T_world_base=T_world_base,
     )

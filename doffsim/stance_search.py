@@ -788,13 +788,9 @@ def _search(
     for arm in arms:  # every arm's chains, the next arm only where the last one got through
         if batched and remaining.size:
             homes = solver.track(remaining, arm, T_world[arm][remaining])
-        for k, s in enumerate(remaining):
-            s = int(s)
-            if batched:
-                chain = solver.chain(s, arm, T_world[arm][s], home=homes[k])
-            else:
-                chain = solver.chain(s, arm, T_world[arm][s])
-            tracked[s][arm] = chain
+        for k, s in enumerate(remaining.tolist()):
+            tracked[s][arm] = solver.chain(s, arm, T_world[arm][s],
+                                           home=homes[k] if batched else None)
         remaining = np.array([s for s in remaining if tracked[int(s)][arm].ok], dtype=np.int64)
     for s in survivors:
         chains = tracked[int(s)]

@@ -12,6 +12,7 @@ from doffsim.box_qp import BoxQpError, solve_box_qp
 from doffsim.ik import IK_DAMPING, IK_DT, ArmIK, clear_solve_cache
 from doffsim.ik_batch import BatchArmIK, frame_errors
 from doffsim.ik_clearance import GeomSet, point_geom_distances
+from doffsim.robot import names
 from doffsim.stance_search import _Solver
 
 TOOLS = {"left": "gripper", "right": "suction"}
@@ -25,6 +26,22 @@ def ik():
 @pytest.fixture(scope="module")
 def batch(ik):
     return BatchArmIK(ik, "right")
+
+
+def _columns(ik, arm="right"):
+    """The arm's qpos entries (= its dofs) in ArmIK's model."""
+    return np.array([ik.model.joint(j).qposadr[0] for j in names.arm_joints(arm)])
+
+
+def _home(ik, arm="right"):
+    return ik.home[_columns(ik, arm)]
+
+
+def _qpos(ik, q, arm="right"):
+    """Robot configurations (m, nq): home, the arm at q (m, 7)."""
+    qpos = np.tile(ik.home, (len(q), 1))
+    qpos[:, _columns(ik, arm)] = q
+    return qpos
 
 
 def test_box_qp_is_daqps_optimum():
@@ -103,13 +120,13 @@ def test_point_geom_distances_are_exact(ik):
 
 def test_frames_are_mujocos(ik, batch):
     rng = np.random.default_rng(2)
-    q = batch._home + 0.4 * rng.standard_normal((6, 7))
+    q = _home(ik) + 0.4 * rng.standard_normal((6, 7))
     R, p, _axes, _anchors = batch.frames(q)
     R_tool, p_tool = batch.tool_frames(R, p)
     data = mujoco.MjData(ik.model)
     for k in range(len(q)):
         data.qpos[:] = ik.home
-        data.qpos[batch._qadr] = q[k]
+        data.qpos[_columns(ik)] = q[k]
         mujoco.mj_kinematics(ik.model, data)
         np.testing.assert_allclose(p[k], data.xpos[batch._bodies], rtol=0, atol=1e-12)
         np.testing.assert_allclose(R[k], data.xmat[batch._bodies].reshape(-1, 3, 3), rtol=0,
@@ -121,21 +138,22 @@ def test_frames_are_mujocos(ik, batch):
 def test_one_step_is_minks(ik, batch):
     """Far from any collision pair the batched step is ArmIK's mink step (same QP)."""
     rng = np.random.default_rng(3)
-    q = batch._home + 0.2 * rng.standard_normal((8, 7))
+    q = _home(ik) + 0.2 * rng.standard_normal((8, 7))
     q_posture = q + 0.01 * rng.standard_normal(q.shape)
     targets = np.stack([ik.tool_pose("right", qq + 0.3 * rng.standard_normal(7)) for qq in q])
     R, p, axes, anchors = batch.frames(q)
     R_tool, p_tool = batch.tool_frames(R, p)
     e = frame_errors(R_tool, p_tool, targets[:, :3, :3], targets[:, :3, 3])
-    H, c, lower, upper = batch.box_problem(q, q_posture, e, R_tool, p_tool, axes, anchors)
+    H, c, lower, upper = batch.box_problem(_qpos(ik, q), q_posture, e, R_tool, p_tool, axes,
+                                           anchors)
     dq, _ = solve_box_qp(H, c, lower, upper)
     task = mink.FrameTask("right_gripper", "site", position_cost=1.0, orientation_cost=1.0,
                           lm_damping=1.0)
     for k in range(len(q)):
         qpos = ik.home.copy()
-        qpos[batch._qadr] = q[k]
+        qpos[_columns(ik)] = q[k]
         post = ik.home.copy()
-        post[batch._qadr] = q_posture[k]
+        post[_columns(ik)] = q_posture[k]
         ik.configuration.update(qpos)
         task.set_target(mink.SE3.from_matrix(targets[k]))
         np.testing.assert_allclose(e[k], task.compute_error(ik.configuration), rtol=0,
@@ -144,21 +162,21 @@ def test_one_step_is_minks(ik, batch):
         # ArmIK's QP exactly: the box, and the collision rows where there are any.
         rows = batch.collision_rows(R[k:k + 1], p[k:k + 1], axes[k:k + 1], anchors[k:k + 1])[0]
         assert rows is not None  # no gripper finger in a pair here
-        assert not np.any(np.delete(rows[0], batch._dofs, axis=1))  # nor the other arm
-        G = np.vstack([np.eye(7), -np.eye(7), rows[0][:, batch._dofs]])
+        assert not np.any(np.delete(rows[0], _columns(ik), axis=1))  # nor the other arm
+        G = np.vstack([np.eye(7), -np.eye(7), rows[0][:, _columns(ik)]])
         h = np.concatenate([upper[k], -lower[k], rows[1]])
         x, *_ = daqp.solve(H[k], c[k], G, h, np.full(h.size, -1e30),
                            np.zeros(h.size, dtype=np.intc))
-        np.testing.assert_allclose(x / IK_DT, velocity[batch._dofs], rtol=0, atol=1e-8)
-        if not rows[0].shape[0] or np.all(rows[0][:, batch._dofs] @ dq[k] <= rows[1]):
-            np.testing.assert_allclose(dq[k] / IK_DT, velocity[batch._dofs], rtol=0, atol=1e-8)
-        assert np.all(velocity[np.setdiff1d(np.arange(ik.model.nv), batch._dofs)] == 0.0)
+        np.testing.assert_allclose(x / IK_DT, velocity[_columns(ik)], rtol=0, atol=1e-8)
+        if not rows[0].shape[0] or np.all(rows[0][:, _columns(ik)] @ dq[k] <= rows[1]):
+            np.testing.assert_allclose(dq[k] / IK_DT, velocity[_columns(ik)], rtol=0, atol=1e-8)
+        assert np.all(velocity[np.setdiff1d(np.arange(ik.model.nv), _columns(ik))] == 0.0)
     assert IK_DAMPING > 0.0
 
 
 def test_collision_rows_are_the_limits(ik, batch):
     """Near the torso the rows are NearCollisionLimit's (same distances, bounds and signs)."""
-    q = batch._home.copy()
+    q = _home(ik).copy()
     q[[1, 3]] = [0.3, 2.4]  # the forearm folded down beside the torso
     candidates = []
     for w in np.linspace(-1.5, 1.5, 13):
@@ -174,7 +192,7 @@ def test_collision_rows_are_the_limits(ik, batch):
     for k in range(len(candidates)):
         rows = every[k]
         qpos = ik.home.copy()
-        qpos[batch._qadr] = candidates[k]
+        qpos[_columns(ik)] = candidates[k]
         ik.configuration.update(qpos)
         ref = limit.compute_qp_inequalities(ik.configuration, IK_DT)
         if rows is None:
@@ -205,13 +223,13 @@ def test_chains_follow_armik(ik, arm):
     batch = BatchArmIK(ik, arm)
     rng = np.random.default_rng(4)
     m, n = 12, 6
-    q = batch._home + 0.6 * rng.standard_normal((m, 7))
+    q = _home(ik, arm) + 0.6 * rng.standard_normal((m, 7))
     # Four starts where a row has entries on the other arm's joints (a pair with it).
-    pool = np.clip(batch._home + 1.2 * rng.standard_normal((3000, 7)), batch._lower,
-                   batch._upper)
+    lower, upper = ik.model.jnt_range[[ik.model.joint(j).id for j in names.arm_joints(arm)]].T
+    pool = np.clip(_home(ik, arm) + 1.2 * rng.standard_normal((3000, 7)), lower, upper)
     R, p, axes, anchors = batch.frames(pool)
     rows = batch.collision_rows(R, p, axes, anchors)
-    off_arm = np.setdiff1d(np.arange(ik.model.nv), batch._dofs)
+    off_arm = np.setdiff1d(np.arange(ik.model.nv), _columns(ik, arm))
     crossing = {k: float(r[1][np.any(r[0][:, off_arm], axis=1)].min())
                 for k, r in enumerate(rows) if r is not None and np.any(r[0][:, off_arm])}
     assert len(crossing) >= 4
