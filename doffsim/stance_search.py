@@ -743,6 +743,8 @@ def _search(
     tracking_iterations = _check_positive_int("tracking_iterations", tracking_iterations)
     if not isinstance(extra_seeds, (int, np.integer)) or isinstance(extra_seeds, bool):
         raise InvalidValueError(f"extra_seeds must be an integer >= 0; got {extra_seeds!r}")
+    if batched is not None and not isinstance(batched, (bool, np.bool_)):
+        raise InvalidValueError(f"batched must be True, False or None; got {batched!r}")
     if not 0 <= extra_seeds <= SEED_LIBRARY_SIZE:
         raise InvalidValueError(
             f"extra_seeds must be in [0, {SEED_LIBRARY_SIZE}]; got {extra_seeds!r}"
@@ -944,8 +946,8 @@ def search_stances(
 
     Raises:
         InvalidValueError: For malformed or non-finite targets, a grid that
-            is not a :class:`StanceGrid`, a map or IK for other tools, or bad
-            iteration budgets.
+            is not a :class:`StanceGrid`, a map or IK for other tools, bad
+            iteration budgets, or a ``batched`` that is not True, False or None.
         UnknownNameError: For an unknown arm or tool.
     """
     return _search(

@@ -292,6 +292,8 @@ def test_bad_grids_and_targets_raise(goggles_targets):
         search_stances(goggles_targets, "grid", GOGGLES_TOOLS)
     with pytest.raises(InvalidValueError):
         search_stances(goggles_targets, grid, GOGGLES_TOOLS, max_iterations=0)
+    with pytest.raises(InvalidValueError, match="batched"):
+        search_stances(goggles_targets, grid, GOGGLES_TOOLS, batched="yes")
     with pytest.raises(UnknownNameError):
         search_stances(goggles_targets, grid, {"right": "magnet"})
     with pytest.raises(InvalidValueError):
