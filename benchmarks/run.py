@@ -19,7 +19,10 @@ targets for 2 cores in brackets):
                               (``--study``)
     study_scaling_10_to_40    the same with 40 subjects ÷ 10 subjects [≤ 4.4] (``--scaling``)
     optimizer_vs_slsqp        doffsim's CEM time to reach the cost SLSQP reaches on the same
-                              transfer problem ÷ SLSQP's time [≤ 0.2]
+                              transfer problem ÷ SLSQP's time [≤ 0.2]; SLSQP gets
+                              forward-difference gradients scored in one batch and a cost
+                              alone where it asks for one (cem/slsqp_cost_at_planner_budget:
+                              the best cost each found within the planner's candidates)
     ik_iterations_per_second  mink + daqp, one arm and two arms (reference), and
                               ik_speedup_vs_mink: against mink's stock limits and
                               mink.solve_ik, same process (ik_limits_speedup,
@@ -208,33 +211,45 @@ def optimizer_figures(put) -> None:
         put("raw_rollout_steps_per_second", raw)
         put("rollout_efficiency", batch / evaluate * steps / raw)
 
-        # SLSQP with forward-difference gradients, all perturbations scored in one batch.
+        # SLSQP with forward-difference gradients: a cost alone where SLSQP asks for
+        # one (its line search), the n perturbations of a gradient in one batch.
         def total(th: np.ndarray) -> np.ndarray:
             return problem.evaluate(th)[1].total
 
         h = 1e-4
-        cache = {}
-
-        def fun_and_grad(x: np.ndarray):
-            key = x.tobytes()
-            if key not in cache:
-                costs = total(np.vstack([x, x + h * np.eye(x.size)]))
-                cache.clear()
-                cache[key] = (float(costs[0]), (costs[1:] - costs[0]) / h)
-            return cache[key]
-
-        x0 = np.zeros(problem.n_params)
-        trace = []  # (seconds, cost) after each SLSQP iteration
+        known: dict[bytes, float] = {}  # cost of the last points asked for
+        trace = []  # (seconds, candidates scored so far, best cost so far)
+        scored = [0]
         start = time.perf_counter()
-        result = scipy_optimize.minimize(
-            lambda x: fun_and_grad(x)[0], x0, jac=lambda x: fun_and_grad(x)[1],
-            method="SLSQP", options={"maxiter": 50},
-            callback=lambda x: trace.append((time.perf_counter() - start, fun_and_grad(x)[0])))
+
+        def note(costs: np.ndarray) -> None:
+            scored[0] += costs.size
+            best = min(costs.min(), trace[-1][2]) if trace else costs.min()
+            trace.append((time.perf_counter() - start, scored[0], float(best)))
+
+        def fun(x: np.ndarray) -> float:
+            key = x.tobytes()
+            if key not in known:
+                cost = total(x[None])
+                note(cost)
+                known.clear()
+                known[key] = float(cost[0])
+            return known[key]
+
+        def grad(x: np.ndarray) -> np.ndarray:
+            f0 = fun(x)
+            costs = total(x + h * np.eye(x.size))
+            note(costs)
+            return (costs - f0) / h
+
+        result = scipy_optimize.minimize(fun, np.zeros(problem.n_params), jac=grad,
+                                         method="SLSQP", options={"maxiter": 50})
         slsqp_s = time.perf_counter() - start
         slsqp_cost = float(total(result.x[None])[0])
         put("slsqp_cost", slsqp_cost)
         put("slsqp_seconds", slsqp_s)
         put("slsqp_iterations", int(result.nit))
+        put("slsqp_candidates", scored[0])
         start = time.perf_counter()
         cem = solve_cem(problem, population=32, iterations=60, seed=0,
                         callback=lambda record, _: record.best_cost <= slsqp_cost)
@@ -246,9 +261,18 @@ def optimizer_figures(put) -> None:
         put("optimizer_vs_slsqp", (reached[0] if reached else float("inf")) / slsqp_s)
         put("cem_cost_vs_slsqp_cost", float(cem.cost) / slsqp_cost)
         # The other way round: how long SLSQP needs to reach what CEM reached.
-        hit = [t for t, c in trace if c <= cem.cost]
+        hit = [t for t, _, c in trace if c <= cem.cost]
         put("slsqp_seconds_to_cem_cost", hit[0] if hit else float("inf"))
         put("slsqp_to_cem_cost_vs_cem_seconds", (hit[0] if hit else float("inf")) / cem_s)
+        # At the planner's budget (PlannerSettings: population x iterations
+        # candidates), the best cost each has found.
+        settings = doffsim.PlannerSettings()
+        budget = settings.population * settings.iterations
+        put("planner_budget_candidates", budget)
+        put("cem_cost_at_planner_budget",
+            min(r.best_cost for r in cem.history if r.evaluations <= budget))
+        within = [c for _, k, c in trace if k <= budget]
+        put("slsqp_cost_at_planner_budget", within[-1] if within else float("inf"))
 
 
 def plan_figures(put) -> None:
