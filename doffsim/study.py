@@ -6,7 +6,9 @@ from it (``doffsim.planner``), execute every condition in the full
 simulation (the assisted person follows the expected motion with the
 subject's own tremor) and score λ, E (REBA and RULA), duration, MS and S.
 As in the thesis (§7.0.2), per subject and item the assisted variant with
-the lower λ is the one compared (ties: the lower S).
+the lower λ is the one compared (ties: the lower S), among the feasible
+plans that took the item off safely where there are any
+(:func:`choose_assisted`).
 
 A unit of work is one (item, subject). Each finished unit is written at
 once, atomically, to ``<out>/units/<item>__<subject>.json``; ``scores.csv``
@@ -152,6 +154,29 @@ def _flag(value: bool) -> str:
     return "true" if value else "false"
 
 
+def choose_assisted(rows: Sequence[dict]) -> dict | None:
+    """The assisted variant compared against the unassisted one, among rows of ``scores.csv``.
+
+    The lower λ (thesis §7.0.2; ties: the lower S), among the feasible plans
+    that took the item off safely where there are any, then among the plans
+    that took it off safely, then among all scored ones (``Plan.feasible``:
+    the pipeline's checks before execution; ``safe`` and ``off_body``: the
+    execution's).
+
+    Returns:
+        The chosen row, or None if no row has a λ (no variant was executed).
+    """
+    def took_off(r: dict) -> bool:
+        return r["off_body"] == "true" and r["safe"] == "true"
+
+    scored = [r for r in rows if r["lambda"] != ""]
+    if not scored:
+        return None
+    return min(scored, key=lambda r: (not (took_off(r) and r["feasible"] == "true"),
+                                      not took_off(r), float(r["lambda"]),
+                                      float(r["score"]) if r["score"] else math.inf))
+
+
 def unassisted_scores(demo, eps_d: float, eps_e: float) -> dict[str, float]:
     """λ, E_REBA, E_RULA and the duration of a demonstration, in its own scene."""
     from doffsim.metrics.scene_metrics import (
@@ -234,13 +259,8 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
                              robot_penetration_m=execution.robot_penetration,
                              stance_x=plan.stance.x, stance_y=plan.stance.y,
                              stance_theta=plan.stance.theta, note=notes.get(variant, "")))
-    compared = [r for r in rows[1:] if r["lambda"] != ""]
-    if compared:
-        # The lower λ (thesis §7.0.2), among the plans that took the item off
-        # safely when there are any.
-        chosen = min(compared, key=lambda r: (r["off_body"] != "true" or r["safe"] != "true",
-                                              float(r["lambda"]),
-                                              float(r["score"]) if r["score"] else math.inf))
+    chosen = choose_assisted(rows[1:])
+    if chosen is not None:
         rows.append({**chosen, "condition": "assisted"})
         if videos is not None and index == 0:
             _write_video(videos / f"{task}.mp4", demo, chosen["variant"],

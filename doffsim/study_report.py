@@ -1,7 +1,7 @@
 """The study's tables and plots, from ``scores.csv``: Table 7.2's analogue, box plots.
 
 ``table.md`` holds, per item and condition (unassisted, assisted = the
-variant with the lower λ per subject), the mean, standard deviation and
+variant with the lower λ per subject, ``doffsim.study.choose_assisted``), the mean, standard deviation and
 number of outliers (beyond 1.5 IQR from the quartiles) of λ and of E_REBA
 (and E_RULA), the thesis' own numbers beside (Table 7.2 gives λ; E is only
 plotted in the thesis, Figure 7.3), and a paired Wilcoxon signed-rank test
@@ -92,7 +92,8 @@ def table_markdown(rows: list[dict[str, str]], tasks: Sequence[str]) -> str:
     """The Markdown report (see the module docstring)."""
     out = ["# doffsim study: unassisted vs robot-assisted doffing", "",
            "Simulated subjects; 'assisted' is, per subject and item, the variant with the "
-           "lower λ (thesis §7.0.2). Thesis columns: Table 7.2 (ten people, Kinect). "
+           "lower λ (thesis §7.0.2), among the feasible plans that took the item off safely "
+           "where there are any. Thesis columns: Table 7.2 (ten people, Kinect). "
            "Outliers: beyond 1.5 IQR. Wilcoxon: paired signed-rank test, unassisted vs "
            "assisted; r: matched-pairs rank-biserial correlation (positive: unassisted "
            "higher).", ""]

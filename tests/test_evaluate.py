@@ -10,14 +10,15 @@ from doffsim.pipelines.evaluate import candidate_table, choose_plan
 from doffsim.plan import ROBOT_JOINTS, Plan
 
 
-def _plan(variant="transfer", S=1.0, safe=True, off=True):
+def _plan(variant="transfer", S=1.0, safe=True, off=True, feasible=True):
     n = 3
     return Plan(task="goggles", variant=variant, subject=subject_from_name("p50-female"),
                 stance=(0.9, 0.0, np.pi), tools={"left": "gripper", "right": "suction"},
                 segment=0, times=np.arange(n) * 0.02, human_qpos=np.zeros((n, len(JOINTS))),
                 robot_qpos=np.zeros((n, len(ROBOT_JOINTS))),
                 scores={"S": S, "E_reba": 0.0, "E_rula": 0.0, "lambda": 0.0, "MS": 1.0 / S},
-                safety={"safe": 1.0 if safe else 0.0}, checks={"off_body": 1.0 if off else 0.0})
+                safety={"safe": 1.0 if safe else 0.0}, checks={"off_body": 1.0 if off else 0.0},
+                feasible=feasible)
 
 
 def test_lowest_score_wins():
@@ -33,6 +34,17 @@ def test_unsafe_plan_is_never_chosen_while_a_safe_one_exists():
 
 def test_a_plan_that_leaves_the_item_on_loses_to_one_that_takes_it_off():
     plans = [_plan(S=0.1, off=False), _plan("support", S=5.0)]
+    assert choose_plan(plans) == 1
+
+
+def test_an_infeasible_plan_loses_to_a_feasible_one_that_takes_the_item_off_safely():
+    plans = [_plan(S=0.1, feasible=False), _plan("support", S=5.0)]
+    assert choose_plan(plans) == 1
+    # Infeasible everywhere: the safe plan that took the item off still wins.
+    plans = [_plan(S=0.1, safe=False), _plan("support", S=5.0, feasible=False)]
+    assert choose_plan(plans) == 1
+    # A feasible plan that leaves the item on does not beat one that took it off.
+    plans = [_plan(S=0.1, off=False), _plan("support", S=5.0, feasible=False)]
     assert choose_plan(plans) == 1
 
 

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from doffsim.errors import DoffsimError, InvalidValueError
-from doffsim.study import COLUMNS, CONDITIONS, StudyConfig, run_study
+from doffsim.study import COLUMNS, CONDITIONS, StudyConfig, choose_assisted, run_study
 
 CONFIG = StudyConfig(subjects=2, tasks=("goggles", "faceshield"), population=4, iterations=1,
                      stance_xs=(0.9, 1.0), stance_ys=(0.0, 0.15))
@@ -123,3 +123,30 @@ def test_the_longest_units_run_first_and_the_table_keeps_its_order(tmp_path, mon
     assert ran == [("hood", "s01"), ("hood", "s02"), ("apron", "s01"), ("apron", "s02"),
                    ("goggles", "s01"), ("goggles", "s02")]
     assert (tmp_path / "failures.txt").read_text().splitlines()[0] == "hood s01: not run (hood s01)"
+
+
+def _assisted_row(variant, lam, score="1.0", feasible="true", safe="true", off_body="true"):
+    row = dict.fromkeys(COLUMNS, "")
+    row.update(task="hood", subject="s01", condition=f"assisted_{variant}", variant=variant,
+               feasible=feasible, safe=safe, off_body=off_body)
+    row["lambda"], row["score"] = lam, score
+    return row
+
+
+def test_the_compared_variant_is_the_lower_lambda_among_feasible_safe_removals():
+    transfer, support = _assisted_row("transfer", "0.0"), _assisted_row("support", "0.5")
+    assert choose_assisted([transfer, support]) is transfer
+    # Equal λ: the lower S.
+    support["lambda"], support["score"] = "0.0", "0.5"
+    assert choose_assisted([transfer, support]) is support
+    # An infeasible plan loses to a feasible one, whatever its λ.
+    support["feasible"] = "false"
+    assert choose_assisted([transfer, support]) is transfer
+    # Neither feasible: the one that took the item off safely wins.
+    transfer.update(feasible="false", safe="false")
+    assert choose_assisted([transfer, support]) is support
+    # A feasible plan that was unsafe does not beat an infeasible safe removal.
+    transfer["feasible"] = "true"
+    assert choose_assisted([transfer, support]) is support
+    # No executed variant (no λ): nothing to compare.
+    assert choose_assisted([_assisted_row("transfer", ""), _assisted_row("support", "")]) is None

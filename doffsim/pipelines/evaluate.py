@@ -144,9 +144,13 @@ def choose_plan(
 ) -> int:
     """Index of the chosen plan.
 
-    ``"best"``: the lowest S among the safe plans that took the item off
-    (then among the safe ones, then among all). ``"ask"``: lists every
-    candidate with its scores and asks the operator for an index.
+    ``"best"``: the lowest S among the feasible, safe plans that took the
+    item off (then among the safe ones that took it off, then among the safe
+    ones, then among all). ``"ask"``: lists every candidate with its scores
+    and asks the operator for an index. A plan that failed its pipeline's
+    checks (``Plan.feasible``: a closest-fit stance, the robot's links into
+    each other, ...) loses to one that passed them even where it scores
+    better in simulation: it is not a path to run on the robot.
 
     Raises:
         InvalidValueError: For no plans, an unknown pick, or an invalid answer.
@@ -162,8 +166,11 @@ def choose_plan(
             raise InvalidValueError(
                 f"the answer must be a plan index 0-{len(plans) - 1}; got {answer!r}")
         return int(answer)
-    for keep in (lambda p: p.safe and p.checks.get("off_body", 0.0) > 0.5,
-                 lambda p: p.safe, lambda p: True):
+    def took_off(p: Plan) -> bool:
+        return p.safe and p.checks.get("off_body", 0.0) > 0.5
+
+    for keep in (lambda p: p.feasible and took_off(p), took_off, lambda p: p.safe,
+                 lambda p: True):
         pool = [i for i, p in enumerate(plans) if keep(p)]
         if pool:
             return min(pool, key=lambda i: (plans[i].score, i))
