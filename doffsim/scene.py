@@ -2,7 +2,11 @@
 
 ``build_scene_spec`` composes the MjSpec (inspectable, not compiled);
 ``build_scene`` compiles it and resolves every name the rest of doffsim
-needs to integer ids once, in a :class:`SceneHandle`.
+needs to integer ids once, in a :class:`SceneHandle`. A process keeps the
+last :data:`SCENE_CACHE_SIZE` compiled scenes by their arguments and hands
+out a copy of the model each time (a planned task builds the same few
+scenes a dozen times; compiling one with its worn item settling costs
+0.1-0.6 s, copying it a few ms).
 
 Frames. The world frame is on the floor under Baxter's URDF base frame, x
 forward from the robot, z up. A :class:`Stance` ``(x, y, theta)`` places the
@@ -14,7 +18,9 @@ prefix ``human/``.
 
 from __future__ import annotations
 
+import copy
 import math
+from collections import OrderedDict
 from collections.abc import Mapping
 from types import MappingProxyType
 from typing import NamedTuple
@@ -49,6 +55,13 @@ from doffsim.stance import Stance, check_stance, stance_to_world
 #: Time the worn item is left to settle on the standing person when a scene
 #: is built [s]; the settled state becomes the `home` keyframe.
 SETTLE_SECONDS = 0.4
+
+#: Compiled scenes a process keeps (:func:`build_scene`); each is a few MB.
+SCENE_CACHE_SIZE = 8
+
+#: The kept scenes, newest last: arguments -> Scene. The models here are
+#: never handed out, only copies of them (handles are immutable).
+_SCENES: OrderedDict[tuple, Scene] = OrderedDict()
 
 #: Tools per PPE item, after the thesis' Table 7.1: suction for the face
 #: shield and goggles (one arm; doffsim uses the right), two parallel grippers
@@ -248,6 +261,29 @@ def build_scene(
     anthropometry = resolve_subject(subject)
     stance = Stance.parse(stance)
     chosen = check_tools(tools if tools is not None else TASK_TOOLS.get(ppe))
+    # repr keeps -0.0 apart from 0.0; the meshes are files that may change.
+    key = (anthropometry, tuple(repr(float(v)) for v in stance), ppe,
+           tuple(sorted(chosen.items())))
+    if not robot_meshes and key in _SCENES:
+        _SCENES.move_to_end(key)
+        model, handle = _SCENES[key]
+        return Scene(copy.copy(model), handle)
+    scene = _build_scene(anthropometry, stance, ppe, chosen, robot_meshes)
+    if not robot_meshes:
+        _SCENES[key] = scene
+        while len(_SCENES) > SCENE_CACHE_SIZE:
+            _SCENES.popitem(last=False)
+        return Scene(copy.copy(scene.model), scene.handle)
+    return scene
+
+
+def clear_scene_cache() -> None:
+    """Forgets the compiled scenes :func:`build_scene` keeps."""
+    _SCENES.clear()
+
+
+def _build_scene(anthropometry: Anthropometry, stance: Stance, ppe: str | None,
+                 chosen: Mapping[str, str], robot_meshes: bool) -> Scene:
     spec, design = _compose(anthropometry, stance, ppe, chosen)
     if robot_meshes:
         from doffsim.robot.meshes import apply_baxter_meshes
