@@ -30,6 +30,7 @@ from doffsim.pipelines.evaluate import candidate_table, choose_plan, evaluated
 from doffsim.pipelines.execute import execute_plan
 from doffsim.plan import VARIANTS, Plan
 from doffsim.process import process_demonstration
+from doffsim.scene import reuse_scenes
 
 
 def _mapping_proxy(items: dict) -> MappingProxyType:
@@ -141,6 +142,7 @@ class _VariantResult(NamedTuple):
     failure: str | None = None
 
 
+@reuse_scenes()  # the variant's checks, execution and scoring build the same few scenes
 def _plan_variant(demo: Demonstration, processed, segment: int, settings: PlannerSettings,
                   variant: str, nthread: int | None) -> _VariantResult:
     """Builds, solves, executes and scores one variant of one segment."""

@@ -2,11 +2,14 @@
 
 ``build_scene_spec`` composes the MjSpec (inspectable, not compiled);
 ``build_scene`` compiles it and resolves every name the rest of doffsim
-needs to integer ids once, in a :class:`SceneHandle`. A process keeps the
-last :data:`SCENE_CACHE_SIZE` compiled scenes by their arguments and hands
-out a copy of the model each time (a planned task builds the same few
-scenes a dozen times; compiling one with its worn item settling costs
-0.1-0.6 s, copying it a few ms).
+needs to integer ids once, in a :class:`SceneHandle`. Inside a
+:func:`reuse_scenes` block (the planner's and the study's units run in one)
+``build_scene`` keeps the last :data:`SCENE_CACHE_SIZE` compiled scenes by
+their arguments and hands out a copy of the model each time: a planned task
+builds the same few scenes a dozen times, and compiling one with its worn
+item settling costs 0.1-0.6 s, copying it a few ms. Outside such a block
+every call compiles afresh, so a change to doffsim's constants between two
+calls is always seen.
 
 Frames. The world frame is on the floor under Baxter's URDF base frame, x
 forward from the robot, z up. A :class:`Stance` ``(x, y, theta)`` places the
@@ -18,10 +21,11 @@ prefix ``human/``.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from types import MappingProxyType
 from typing import NamedTuple
 
@@ -56,12 +60,13 @@ from doffsim.stance import Stance, check_stance, stance_to_world
 #: is built [s]; the settled state becomes the `home` keyframe.
 SETTLE_SECONDS = 0.4
 
-#: Compiled scenes a process keeps (:func:`build_scene`); each is a few MB.
+#: Compiled scenes kept inside a :func:`reuse_scenes` block; each is a few MB.
 SCENE_CACHE_SIZE = 8
 
-#: The kept scenes, newest last: arguments -> Scene. The models here are
-#: never handed out, only copies of them (handles are immutable).
-_SCENES: OrderedDict[tuple, Scene] = OrderedDict()
+#: The kept scenes, newest last: arguments -> Scene; None outside a
+#: :func:`reuse_scenes` block. The models here are never handed out, only
+#: copies of them (handles are immutable).
+_SCENES: OrderedDict[tuple, Scene] | None = None
 
 #: Tools per PPE item, after the thesis' Table 7.1: suction for the face
 #: shield and goggles (one arm; doffsim uses the right), two parallel grippers
@@ -264,22 +269,39 @@ def build_scene(
     # repr keeps -0.0 apart from 0.0; the meshes are files that may change.
     key = (anthropometry, tuple(repr(float(v)) for v in stance), ppe,
            tuple(sorted(chosen.items())))
-    if not robot_meshes and key in _SCENES:
-        _SCENES.move_to_end(key)
-        model, handle = _SCENES[key]
+    kept = _SCENES if not robot_meshes else None
+    if kept is not None and key in kept:
+        kept.move_to_end(key)
+        model, handle = kept[key]
         return Scene(copy.copy(model), handle)
     scene = _build_scene(anthropometry, stance, ppe, chosen, robot_meshes)
-    if not robot_meshes:
-        _SCENES[key] = scene
-        while len(_SCENES) > SCENE_CACHE_SIZE:
-            _SCENES.popitem(last=False)
-        return Scene(copy.copy(scene.model), scene.handle)
-    return scene
+    if kept is None:
+        return scene
+    kept[key] = scene
+    while len(kept) > SCENE_CACHE_SIZE:
+        kept.popitem(last=False)
+    return Scene(copy.copy(scene.model), scene.handle)
 
 
-def clear_scene_cache() -> None:
-    """Forgets the compiled scenes :func:`build_scene` keeps."""
-    _SCENES.clear()
+@contextlib.contextmanager
+def reuse_scenes() -> Iterator[None]:
+    """A block in which :func:`build_scene` reuses the scenes it compiled.
+
+    Each call with arguments seen before (the last :data:`SCENE_CACHE_SIZE`)
+    gets a copy of that compiled model, bit for bit what a fresh compile
+    gives; the kept scenes are dropped when the outermost block ends. Inside
+    the block the scene must depend on the arguments only: do not change
+    doffsim's constants (or patch its builders) there.
+    """
+    global _SCENES
+    if _SCENES is not None:  # nested: the outer block keeps them
+        yield
+        return
+    _SCENES = OrderedDict()
+    try:
+        yield
+    finally:
+        _SCENES = None
 
 
 def _build_scene(anthropometry: Anthropometry, stance: Stance, ppe: str | None,

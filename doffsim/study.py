@@ -37,6 +37,7 @@ import numpy as np
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.paths import write_text_atomically
 from doffsim.ppe import PPE_ITEMS
+from doffsim.scene import reuse_scenes
 
 #: Conditions of the study, one row each per subject and item.
 CONDITIONS = ("unassisted", "assisted_transfer", "assisted_support", "assisted")
@@ -196,6 +197,7 @@ def unassisted_scores(demo, eps_d: float, eps_e: float) -> dict[str, float]:
     }
 
 
+@reuse_scenes()  # the unit's conditions build the same few scenes a dozen times
 def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None,
              videos: Path | None = None) -> list[dict]:
     """Every condition of one subject and item: the rows of ``scores.csv``.

@@ -1,10 +1,11 @@
 """The study's tables and plots, from ``scores.csv``: Table 7.2's analogue, box plots.
 
 ``table.md`` holds, per item and condition (unassisted, assisted = the
-variant with the lower λ per subject, ``doffsim.study.choose_assisted``), the mean, standard deviation and
-number of outliers (beyond 1.5 IQR from the quartiles) of λ and of E_REBA
-(and E_RULA), the thesis' own numbers beside (Table 7.2 gives λ; E is only
-plotted in the thesis, Figure 7.3), and a paired Wilcoxon signed-rank test
+variant with the lower λ per subject, ``doffsim.study.choose_assisted``),
+the mean, standard deviation and number of outliers (beyond 1.5 IQR from
+the quartiles) of λ and of E_REBA (and E_RULA), the thesis' own numbers
+beside (Table 7.2 gives λ; E is only plotted in the thesis, Figure 7.3),
+and a paired Wilcoxon signed-rank test
 with its matched-pairs rank-biserial effect size r per item.
 ``hands_to_face.png`` and ``effort.png`` are box plots like Figures 7.2 and 7.3.
 """

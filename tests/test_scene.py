@@ -146,33 +146,48 @@ def test_bad_scene_arguments(kwargs, error, match):
 
 
 def test_a_rebuilt_scene_is_a_fresh_copy_of_the_same_model():
-    from doffsim.scene import _SCENES, SCENE_CACHE_SIZE, clear_scene_cache
+    import doffsim.scene as scene_module
+    from doffsim.scene import SCENE_CACHE_SIZE, reuse_scenes
 
-    clear_scene_cache()
-    first, handle = build_scene("p50-female", (1.0, 0.0, np.pi), ppe="goggles")
-    first.opt.timestep = 0.01  # a caller changing its own model...
-    first.body_pos[1] += 1.0
-    again, handle_again = build_scene("p50-female", (1.0, 0.0, np.pi), ppe="goggles")
-    assert again is not first and handle_again is handle  # the handle is immutable
-    # ...changes nobody else's: the copy equals a scene compiled afresh.
-    clear_scene_cache()
-    fresh, _ = build_scene("p50-female", (1.0, 0.0, np.pi), ppe="goggles")
-    assert again.opt.timestep == fresh.opt.timestep != 0.01
-    for field in ("body_pos", "geom_size", "qpos0", "key_qpos", "eq_data", "actuator_gainprm"):
-        np.testing.assert_array_equal(getattr(again, field), getattr(fresh, field))
-    runs = []
-    for model in (again, fresh):
-        data = mujoco.MjData(model)
-        mujoco.mj_resetDataKeyframe(model, data, 0)
-        for _ in range(50):
-            mujoco.mj_step(model, data)
-        runs.append(data.qpos.copy())
-    np.testing.assert_array_equal(*runs)  # bit for bit
-    # Other arguments are other scenes (-0.0 too); the cache stays bounded.
-    assert len(_SCENES) == 1
-    build_scene("p50-female", (1.0, -0.0, np.pi), ppe="goggles")
-    assert len(_SCENES) == 2
-    for k in range(SCENE_CACHE_SIZE + 2):
-        build_scene("p50-female", (1.0 + 0.01 * k, 0.0, np.pi))
-    assert len(_SCENES) == SCENE_CACHE_SIZE
-    clear_scene_cache()
+    args = ("p50-female", (1.0, 0.0, np.pi))
+    fresh, _ = build_scene(*args, ppe="goggles")
+    with reuse_scenes():
+        first, handle = build_scene(*args, ppe="goggles")
+        first.opt.timestep = 0.01  # a caller changing its own model...
+        first.body_pos[1] += 1.0
+        with reuse_scenes():  # nested: the same kept scenes
+            again, handle_again = build_scene(*args, ppe="goggles")
+        assert again is not first and handle_again is handle  # the handle is immutable
+        # ...changes nobody else's: the copy equals a scene compiled afresh.
+        assert again.opt.timestep == fresh.opt.timestep != 0.01
+        for field in ("body_pos", "geom_size", "qpos0", "key_qpos", "eq_data",
+                      "actuator_gainprm"):
+            np.testing.assert_array_equal(getattr(again, field), getattr(fresh, field))
+        runs = []
+        for model in (again, fresh):
+            data = mujoco.MjData(model)
+            mujoco.mj_resetDataKeyframe(model, data, 0)
+            for _ in range(50):
+                mujoco.mj_step(model, data)
+            runs.append(data.qpos.copy())
+        np.testing.assert_array_equal(*runs)  # bit for bit
+        # Other arguments are other scenes (-0.0 too); the kept ones stay bounded.
+        assert len(scene_module._SCENES) == 1
+        build_scene("p50-female", (1.0, -0.0, np.pi), ppe="goggles")
+        assert len(scene_module._SCENES) == 2
+        for k in range(SCENE_CACHE_SIZE + 2):
+            build_scene("p50-female", (1.0 + 0.01 * k, 0.0, np.pi))
+        assert len(scene_module._SCENES) == SCENE_CACHE_SIZE
+    assert scene_module._SCENES is None  # dropped with the block
+
+
+def test_outside_a_reuse_block_every_scene_is_compiled_afresh(monkeypatch):
+    import doffsim.scene as scene_module
+
+    settled, _ = build_scene("p50-female", (1.0, 0.0, np.pi), ppe="goggles")
+    # A changed constant is seen by the next call (nothing was kept): the
+    # goggles' home pose is where they were left, unsettled.
+    monkeypatch.setattr(scene_module, "SETTLE_SECONDS", 0.0)
+    unsettled, _ = build_scene("p50-female", (1.0, 0.0, np.pi), ppe="goggles")
+    assert scene_module._SCENES is None
+    assert np.abs(settled.key_qpos - unsettled.key_qpos).max() > 1e-3
