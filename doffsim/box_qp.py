@@ -98,8 +98,7 @@ def solve_box_qp(
         bad = below | above | release
         count = bad.sum(axis=1)
         done = count == 0
-        x[todo[done]] = np.clip(xt[done], lo[done], up[done]) if primal_tolerance == 0.0 else xt[
-            done]
+        x[todo[done]] = xt[done] if primal_tolerance else np.clip(xt[done], lo[done], up[done])
         improved = count < best[todo]
         best[todo] = np.minimum(best[todo], count)
         stuck[todo] = np.where(improved, 0, stuck[todo] + 1)

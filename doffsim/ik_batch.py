@@ -163,7 +163,6 @@ def _ljacinv_se3(e: np.ndarray) -> np.ndarray:
 _CLEARANCE: dict[tuple, ClearanceBound] = {}
 
 
-
 def _clearance(ik: ArmIK, arm: str, bodies: list[int]) -> ClearanceBound:
     """The collision pair culling of one arm of an ArmIK's model (built once per tools and arm)."""
     key = (ik._key, arm)
@@ -549,11 +548,10 @@ class BatchArmIK:
             moved = s[clear]
             q[moved] += dq[clear] / IK_DT * IK_DT  # as mink integrates the velocity it returns
             for chain in s[~clear]:
-                target = np.eye(4)
-                target[:3] = T[chain, waypoint[chain], :3]
                 post = home.copy()
                 post[self._arm] = posture[chain]
-                qpos[chain] += ik.velocity(self.arm, qpos[chain], target, post) * IK_DT
+                qpos[chain] += ik.velocity(self.arm, qpos[chain], T[chain, waypoint[chain]],
+                                           post) * IK_DT
                 dirty[chain] |= bool(np.any(qpos[chain, self._off_arm] != home[self._off_arm]))
                 self.fallback_iterations += 1
             used[s] += 1

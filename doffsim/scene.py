@@ -266,21 +266,20 @@ def build_scene(
     anthropometry = resolve_subject(subject)
     stance = Stance.parse(stance)
     chosen = check_tools(tools if tools is not None else TASK_TOOLS.get(ppe))
-    # repr keeps -0.0 apart from 0.0; the meshes are files that may change.
+    kept = _SCENES
+    if kept is None or robot_meshes:  # the meshes are files that may change
+        return _build_scene(anthropometry, stance, ppe, chosen, robot_meshes)
+    # repr keeps -0.0 apart from 0.0.
     key = (anthropometry, tuple(repr(float(v)) for v in stance), ppe,
            tuple(sorted(chosen.items())))
-    kept = _SCENES if not robot_meshes else None
-    if kept is not None and key in kept:
+    if key in kept:
         kept.move_to_end(key)
-        model, handle = kept[key]
-        return Scene(copy.copy(model), handle)
-    scene = _build_scene(anthropometry, stance, ppe, chosen, robot_meshes)
-    if kept is None:
-        return scene
-    kept[key] = scene
-    while len(kept) > SCENE_CACHE_SIZE:
-        kept.popitem(last=False)
-    return Scene(copy.copy(scene.model), scene.handle)
+    else:
+        kept[key] = _build_scene(anthropometry, stance, ppe, chosen, robot_meshes)
+        while len(kept) > SCENE_CACHE_SIZE:
+            kept.popitem(last=False)
+    model, handle = kept[key]
+    return Scene(copy.copy(model), handle)
 
 
 @contextlib.contextmanager

@@ -5,8 +5,8 @@ variant with the lower λ per subject, ``doffsim.study.choose_assisted``),
 the mean, standard deviation and number of outliers (beyond 1.5 IQR from
 the quartiles) of λ and of E_REBA (and E_RULA), the thesis' own numbers
 beside (Table 7.2 gives λ; E is only plotted in the thesis, Figure 7.3),
-and a paired Wilcoxon signed-rank test
-with its matched-pairs rank-biserial effect size r per item.
+and a paired Wilcoxon signed-rank test with its matched-pairs rank-biserial
+effect size r per item.
 ``hands_to_face.png`` and ``effort.png`` are box plots like Figures 7.2 and 7.3.
 """
 
