@@ -5,7 +5,7 @@ against the planning model (the moving side only, no contacts, 10 ms steps,
 capsule distances in numpy): both are measured here in one process, as
 simulated seconds per wall second, so their ratio is the speed-up of scoring
 candidates by the cheap rollout (the chosen plan is then verified in full
-physics, ``doffsim.pipelines.execute``).
+physics, ``doffsim.execute.execution``).
 
     python benchmarks/planning.py
 """
@@ -19,11 +19,11 @@ import numpy as np
 
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
+from doffsim.execute.execution import execute_plan
 from doffsim.optimize.rollout import RolloutEvaluator
-from doffsim.pipelines.execute import execute_plan
 from doffsim.pipelines.transfer import build_transfer, solve_transfer, transfer_plan
-from doffsim.process import process_demonstration
-from doffsim.scene import build_scene
+from doffsim.process.processed import process_demonstration
+from doffsim.scene.build import build_scene
 
 
 def _timed(fn):

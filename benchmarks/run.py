@@ -119,17 +119,17 @@ def ik_figures(put) -> None:
     """mink + daqp iterations per second, one arm and the paired two-arm solve.
 
     Baselines side by side: the same solves stepped by ``mink.solve_ik``
-    instead of ``doffsim.ik_qp`` (``ik_qp_step_speedup``), and, in addition,
+    instead of ``doffsim.ik.qp`` (``ik_qp_step_speedup``), and, in addition,
     with mink's stock limits (ConfigurationLimit, VelocityLimit,
-    CollisionAvoidanceLimit) in place of ``doffsim.ik_limits`` (the same QP
+    CollisionAvoidanceLimit) in place of ``doffsim.ik.limits`` (the same QP
     feasible set with fewer rows; ``ik_limits_speedup``); both changes
     together: ``ik_speedup_vs_mink``.
     """
     import mink
 
-    from doffsim import ik as ik_module
-    from doffsim.ik import JOINT_SPEEDS, ArmIK, _collision_pairs, clear_solve_cache
-    from doffsim.ik_qp import solve_ik_velocity
+    from doffsim.ik import arm as ik_module
+    from doffsim.ik.arm import JOINT_SPEEDS, ArmIK, _collision_pairs, clear_solve_cache
+    from doffsim.ik.qp import solve_ik_velocity
     from doffsim.robot import names
 
     tools = {"left": "gripper", "right": "gripper"}
@@ -183,7 +183,7 @@ def _transfer_setup():
     from doffsim.demo.generate import generate_demonstration
     from doffsim.demo.subjects import subject_from_name
     from doffsim.pipelines.transfer import build_transfer
-    from doffsim.process import process_demonstration
+    from doffsim.process.processed import process_demonstration
 
     demo = generate_demonstration("goggles", subject_from_name(SUBJECT))
     return build_transfer(demo, process_demonstration(demo)[0])
@@ -280,7 +280,7 @@ def plan_figures(put) -> None:
     from doffsim.demo.generate import generate_demonstration
     from doffsim.demo.scripts import SCRIPTS
     from doffsim.demo.subjects import subject_from_name
-    from doffsim.ik import clear_solve_cache
+    from doffsim.ik.arm import clear_solve_cache
     from doffsim.planner import PlannerSettings, default_workers, plan_demonstration
 
     workers = default_workers()

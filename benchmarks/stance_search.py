@@ -14,7 +14,7 @@ measures pruning alone.
     stance_search_agreement  fraction of stances whose status is the same in both
 
 doffsim's search tracks the chains of all stances the map lets through at
-once (doffsim.ik_batch, from stance_search.BATCH_MIN_STANCES on: here); the
+once (doffsim.ik.batch, from stance_search.BATCH_MIN_STANCES on: here); the
 brute force solves them one by one with ArmIK.
 
 The reachability map is built once and cached (its build time is printed
@@ -34,22 +34,19 @@ from pathlib import Path
 
 import numpy as np
 
-from doffsim.demo.generate import DEMO_STANCE, generate_demonstration
+from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.types import Subject
 from doffsim.human.anthropometry import Anthropometry
-from doffsim.ik import ArmIK, clear_solve_cache
-from doffsim.process import process_demonstration
-from doffsim.reachability import DEFAULT_SETTINGS, build_reachability_map, robot_kinematics
-from doffsim.scene import TASK_TOOLS, build_scene
-from doffsim.stance_search import (
-    FEASIBLE,
-    default_grid,
-    plot_stance_grid,
-    resample_waypoints,
-    search_stances,
-    search_stances_brute_force,
-    transfer_targets,
-)
+from doffsim.ik.arm import ArmIK, clear_solve_cache
+from doffsim.ik.reachability import DEFAULT_SETTINGS, build_reachability_map, robot_kinematics
+from doffsim.ik.stance_grid import default_grid
+from doffsim.ik.stance_search import FEASIBLE, search_stances, search_stances_brute_force
+from doffsim.ik.stance_targets import resample_waypoints, transfer_targets
+from doffsim.process.processed import process_demonstration
+from doffsim.scene.build import build_scene
+from doffsim.scene.tasks import TASK_TOOLS
+from doffsim.stance import DEMO_STANCE
+from doffsim.viz.plots import plot_stance_grid
 
 WAYPOINTS = 60
 TASK = "goggles"

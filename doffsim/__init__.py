@@ -40,6 +40,7 @@ from doffsim.ergonomics import (
     smoothed_reba_cost,
 )
 from doffsim.errors import DoffsimError, InvalidValueError, ModelError, UnknownNameError
+from doffsim.execute.execution import execute_plan
 from doffsim.human import Anthropometry, build_human, build_human_spec
 from doffsim.metrics import (
     candidate_score,
@@ -57,18 +58,17 @@ from doffsim.metrics import (
     robot_manipulability_sum,
     turning_angles,
 )
-from doffsim.pipelines.execute import execute_plan
-from doffsim.plan import Plan
-from doffsim.plan_io import load_plan, save_plan
+from doffsim.plan.io import load_plan, save_plan
+from doffsim.plan.plan import Plan
 from doffsim.planner import PlannerSettings, plan_demonstration
 from doffsim.ppe import PPE_ITEMS
 from doffsim.ppe.state import ppe_state
-from doffsim.process import process_demonstration
-from doffsim.render import render_image
-from doffsim.scene import Scene, SceneHandle, Stance, build_scene, build_scene_spec
+from doffsim.process.processed import process_demonstration
+from doffsim.scene.build import Scene, SceneHandle, Stance, build_scene, build_scene_spec
 from doffsim.segment import segment_demonstration
-from doffsim.study import StudyConfig, run_study
-from doffsim.video import demonstration_clip, execution_clip, write_side_by_side
+from doffsim.study.study import StudyConfig, run_study
+from doffsim.viz.render import render_image
+from doffsim.viz.video import demonstration_clip, execution_clip, write_side_by_side
 
 __version__ = "0.1.0"
 

@@ -33,9 +33,9 @@ def _tools(text: str) -> dict[str, str]:
 
 
 def _cmd_scene(args: argparse.Namespace) -> int:
-    from doffsim.render import render_image, save_png
-    from doffsim.scene import build_scene
-    from doffsim.simulate import step_checked
+    from doffsim.scene.build import build_scene
+    from doffsim.scene.simulate import step_checked
+    from doffsim.viz.render import render_image, save_png
 
     model, handle = build_scene(
         args.subject,
@@ -135,7 +135,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from doffsim.demo.io import load_demonstration
-    from doffsim.plan_io import save_plan
+    from doffsim.plan.io import save_plan
     from doffsim.planner import plan_demonstration, segment_paths, summary
 
     demo = load_demonstration(args.demo)
@@ -154,8 +154,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _plot_segment(result, path) -> None:
-    from doffsim.plots import plot_cost_history
-    from doffsim.stance_search import plot_stance_grid
+    from doffsim.viz.plots import plot_cost_history, plot_stance_grid
 
     for variant, setup in result.setups.items():
         search = getattr(setup, "stance_search", None)
@@ -169,9 +168,9 @@ def _plot_segment(result, path) -> None:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from doffsim.pipelines.evaluate import candidate_table, evaluated
-    from doffsim.pipelines.execute import execute_plan
-    from doffsim.plan_io import load_plan
+    from doffsim.evaluate import candidate_table, evaluated
+    from doffsim.execute.execution import execute_plan
+    from doffsim.plan.io import load_plan
 
     plan = load_plan(args.plan)
     execution = execute_plan(plan)
@@ -184,7 +183,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
           f"tool speed near head {execution.safety.max_tool_speed_near_head:.3f} m/s, "
           f"unsafe regions: {', '.join(unsafe) or 'none'}")
     if args.rrd:
-        from doffsim.record import record_scene
+        from doffsim.viz.record import record_scene
 
         markers = {}
         for grasper in sorted({e.grasper for e in plan.events}):
@@ -205,8 +204,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from doffsim.ppe import PPE_ITEMS
-    from doffsim.study import StudyConfig, run_study
-    from doffsim.study_report import read_scores, summary_lines
+    from doffsim.study.report import read_scores, summary_lines
+    from doffsim.study.study import StudyConfig, run_study
 
     tasks = tuple(t.strip() for t in args.tasks.split(",") if t.strip()) if args.tasks else (
         PPE_ITEMS)

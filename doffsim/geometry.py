@@ -13,6 +13,7 @@ import numpy as np
 
 def inverse(T: np.ndarray) -> np.ndarray:
     """T⁻¹ = [Rᵀ, −Rᵀ t] for transforms (..., 4, 4)."""
+    T = np.asarray(T, dtype=np.float64)
     R = T[..., :3, :3]
     t = T[..., :3, 3]
     out = np.zeros_like(T)

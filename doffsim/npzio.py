@@ -5,7 +5,7 @@ A doffsim file is a zip written by ``np.savez_compressed`` and read by
 uint8 array holding the UTF-8 bytes of a JSON object with at least
 ``schema`` (which kind of file), ``schema_version`` (an integer >= 1),
 ``doffsim_version`` (who wrote it) and ``units``; the other entries are
-numeric arrays. The file kinds (``doffsim.demo.io``, ``doffsim.plan_io``)
+numeric arrays. The file kinds (``doffsim.demo.io``, ``doffsim.plan.io``)
 define their schema, their fields and their arrays; this module writes the
 file atomically, reads every entry eagerly, checks the header's schema,
 version and units, gives typed access to header fields and converts a

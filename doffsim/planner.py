@@ -4,8 +4,8 @@
 segments (``doffsim.process``) and, for each segment and each assistance
 variant (transfer, support), builds and solves the planning problem
 (``doffsim.pipelines.transfer`` / ``support``), executes the resulting plan
-in the full simulation (``doffsim.pipelines.execute``), scores it
-(``doffsim.pipelines.evaluate``) and picks the candidate to use. A variant
+in the full simulation (``doffsim.execute.execution``), scores it
+(``doffsim.evaluate``) and picks the candidate to use. A variant
 that cannot produce a plan (no reachable stance...) is reported with its
 reason, never silently dropped.
 """
@@ -24,13 +24,13 @@ from typing import NamedTuple
 
 from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
+from doffsim.evaluate import candidate_table, choose_plan, evaluated
+from doffsim.execute.execution import execute_plan
 from doffsim.metrics.effort import DEFAULT_EPS_E
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D
-from doffsim.pipelines.evaluate import candidate_table, choose_plan, evaluated
-from doffsim.pipelines.execute import execute_plan
-from doffsim.plan import VARIANTS, Plan
-from doffsim.process import process_demonstration
-from doffsim.scene import reuse_scenes
+from doffsim.plan.plan import VARIANTS, Plan
+from doffsim.process.processed import process_demonstration
+from doffsim.scene.build import reuse_scenes
 
 
 def _mapping_proxy(items: dict) -> MappingProxyType:
@@ -54,10 +54,10 @@ class PlannerSettings:
         seed: Seed of the optimisers (the only random choice).
         nthread: Rollout threads (None: all CPUs).
         time_budget: Wall-clock budget per optimisation [s], or None.
-        grid: Stance grid (``doffsim.stance_search.StanceGrid``), None: the
+        grid: Stance grid (``doffsim.ik.stance_search.StanceGrid``), None: the
             pipelines' default.
         style_noise: Execute candidates with the person's own tremor
-            (``doffsim.pipelines.execute.execute_plan``).
+            (``doffsim.execute.execution.execute_plan``).
         eps_d: Hands-to-face margin ε_d of the scores [m].
         eps_e: Acceptable effort score ε_e.
         workers: Processes that plan the variants side by side (1: one after

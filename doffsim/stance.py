@@ -54,6 +54,12 @@ class Stance(NamedTuple):
         return cls(*numbers)
 
 
+#: Where the person stands for an unassisted demonstration: 1.25 m in front
+#: of Baxter, facing it, out of reach of its arms at home (which reach
+#: x = 0.65 m); the robot does nothing in an unassisted demonstration.
+DEMO_STANCE = Stance(1.25, 0.0, 3.141592653589793)
+
+
 def check_stance(stance: Stance, subject: Anthropometry) -> None:
     """Rejects stances far from the robot or with the feet on its pedestal.
 

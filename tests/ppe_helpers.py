@@ -7,10 +7,10 @@ import itertools
 import mujoco
 import numpy as np
 
-from doffsim.grasp import grasp
-from doffsim.ik import ArmIK, set_arm
+from doffsim.ik.arm import ArmIK, set_arm
 from doffsim.ppe.state import PpeStateReader
-from doffsim.simulate import check_warnings
+from doffsim.scene.grasp import grasp
+from doffsim.scene.simulate import check_warnings
 
 
 def site_pose(data: mujoco.MjData, site: int) -> np.ndarray:

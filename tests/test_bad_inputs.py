@@ -13,17 +13,17 @@ from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.io import load_demonstration, save_demonstration
 from doffsim.demo.subjects import subject_from_name
 from doffsim.demo.types import Demonstration
+from doffsim.evaluate import choose_plan
+from doffsim.execute.execution import execute_plan
 from doffsim.human.names import JOINTS
+from doffsim.ik.stance_grid import StanceGrid
 from doffsim.metrics.score import candidate_score
-from doffsim.pipelines.evaluate import choose_plan
-from doffsim.pipelines.execute import execute_plan
-from doffsim.plan import ROBOT_JOINTS, Plan
-from doffsim.plan_io import load_plan
+from doffsim.plan.io import load_plan
+from doffsim.plan.plan import ROBOT_JOINTS, Plan
 from doffsim.planner import PlannerSettings, plan_demonstration, plan_segment
 from doffsim.ppe.state import ppe_state
-from doffsim.process import process_demonstration
-from doffsim.stance_search import StanceGrid
-from doffsim.study import StudyConfig, run_study
+from doffsim.process.processed import process_demonstration
+from doffsim.study.study import StudyConfig, run_study
 
 
 @pytest.fixture(scope="module")

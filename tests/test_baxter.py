@@ -13,7 +13,7 @@ from doffsim.paths import baxter_mjcf_dir
 from doffsim.robot import names
 from doffsim.robot.baxter import check_tools, home_configuration, load_baxter_spec
 from doffsim.robot.reference import baxter_urdf_path, load_reference_baxter
-from doffsim.simulate import step_checked
+from doffsim.scene.simulate import step_checked
 
 POS_TOL = 1e-3  # [m], the bound
 ANG_TOL = 0.01  # [rad]

@@ -9,7 +9,7 @@ from doffsim.demo.scripts import SCRIPTS
 from doffsim.demo.types import MotionStyle, Subject
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.names import JOINTS
-from doffsim.process import process_demonstration
+from doffsim.process.processed import process_demonstration
 from doffsim.segment import segment_demonstration
 
 SUBJECTS = [(5, "female"), (50, "male"), (95, "male")]
@@ -114,7 +114,7 @@ def test_items_off_over_the_head_change_once_lifted_over_it(demo):
 
 def test_an_event_outside_the_item_modules_is_refused():
     from doffsim.demo.generate import ScriptError, run_script
-    from doffsim.demo.script import Event
+    from doffsim.demo.steps import Event
 
     with pytest.raises(ScriptError, match="not in a PPE item module"):
         run_script("goggles", _subject(50, "male"), (Event("os.getcwd"),))

@@ -20,7 +20,7 @@ from doffsim.pipelines.departure import (
     moved_capsules,
     person_capsules,
 )
-from doffsim.scene import build_scene
+from doffsim.scene.build import build_scene
 from doffsim.stance import Stance
 
 

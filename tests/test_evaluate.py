@@ -5,9 +5,9 @@ import pytest
 
 from doffsim.demo.subjects import subject_from_name
 from doffsim.errors import InvalidValueError
+from doffsim.evaluate import candidate_table, choose_plan
 from doffsim.human.names import JOINTS
-from doffsim.pipelines.evaluate import candidate_table, choose_plan
-from doffsim.plan import ROBOT_JOINTS, Plan
+from doffsim.plan.plan import ROBOT_JOINTS, Plan
 
 
 def _plan(variant="transfer", S=1.0, safe=True, off=True, feasible=True):

@@ -4,9 +4,9 @@ import mink
 import numpy as np
 import pytest
 
-from doffsim import ik as ik_module  # the solve memo
 from doffsim.errors import DoffsimError
-from doffsim.ik import (
+from doffsim.ik import arm as ik_module  # the solve memo
+from doffsim.ik.arm import (
     IK_DT,
     JOINT_SPEEDS,
     PAIR_STILL_STEP,
@@ -15,8 +15,8 @@ from doffsim.ik import (
     _collision_pairs,
     clear_solve_cache,
 )
-from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
-from doffsim.ik_qp import IkSolveError, PostureTask, solve_ik_velocity
+from doffsim.ik.limits import JointBoxLimit, NearCollisionLimit
+from doffsim.ik.qp import IkSolveError, PostureTask, solve_ik_velocity
 from doffsim.robot import names
 
 

@@ -1,4 +1,4 @@
-"""The batched IK chains (doffsim.ik_batch) against ArmIK's own solves, and their parts."""
+"""The batched IK chains (doffsim.ik.batch) against ArmIK's own solves, and their parts."""
 
 from __future__ import annotations
 
@@ -8,12 +8,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from doffsim.box_qp import BoxQpError, solve_box_qp
-from doffsim.ik import IK_DAMPING, IK_DT, ArmIK, clear_solve_cache
-from doffsim.ik_batch import BatchArmIK, frame_errors
-from doffsim.ik_clearance import GeomSet, point_geom_distances
+from doffsim.ik.arm import IK_DAMPING, IK_DT, ArmIK, clear_solve_cache
+from doffsim.ik.batch import BatchArmIK, frame_errors
+from doffsim.ik.box_qp import BoxQpError, solve_box_qp
+from doffsim.ik.clearance import GeomSet, point_geom_distances
+from doffsim.ik.stance_search import _Solver
 from doffsim.robot import names
-from doffsim.stance_search import _Solver
 
 TOOLS = {"left": "gripper", "right": "suction"}
 

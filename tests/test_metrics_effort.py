@@ -59,7 +59,7 @@ def test_efforts_in_one_pass_equal_each_method():
     import numpy as np
 
     from doffsim.metrics.scene_metrics import effort_from_trajectory, efforts_from_trajectory
-    from doffsim.scene import build_scene
+    from doffsim.scene.build import build_scene
 
     model, handle = build_scene("p50-female", (0.8, 0.0, np.pi))
     n = 40

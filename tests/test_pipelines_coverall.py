@@ -7,12 +7,13 @@ import pytest
 
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
-from doffsim.ik import ArmIK
+from doffsim.evaluate import both_holding_frames
+from doffsim.ik.arm import ArmIK
 from doffsim.metrics.deviation import closure_residual
-from doffsim.pipelines.evaluate import both_holding_frames
 from doffsim.pipelines.planning_model import CARRIED
 from doffsim.pipelines.transfer import build_transfer, solve_transfer, transfer_plan
-from doffsim.process import process_demonstration, ties_opened_before
+from doffsim.process.changepoint import ties_opened_before
+from doffsim.process.processed import process_demonstration
 
 ZIPPER = ("zipper_bottom", "zipper_middle", "zipper_top")
 
@@ -25,10 +26,10 @@ def coverall():
 
 def test_ties_opened_before_reads_the_state_channels(coverall):
     demo, processed = coverall
-    assert ties_opened_before(demo, 0) == ()  # zipped when worn
+    assert ties_opened_before(demo.ppe_state, 0) == ()  # zipped when worn
     start = processed.segment.start_index
-    assert ties_opened_before(demo, start) == ZIPPER  # unzipped before the lapel is taken
-    assert set(ties_opened_before(demo, demo.n_frames - 1)) >= {*ZIPPER, "sleeve_left"}
+    assert ties_opened_before(demo.ppe_state, start) == ZIPPER  # unzipped before the lapel is taken
+    assert set(ties_opened_before(demo.ppe_state, demo.n_frames - 1)) >= {*ZIPPER, "sleeve_left"}
 
 
 @pytest.fixture(scope="module")

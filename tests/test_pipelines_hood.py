@@ -16,8 +16,8 @@ import pytest
 
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
-from doffsim.handle import PPE_PREFIX
-from doffsim.ik import ArmIK
+from doffsim.ik.arm import ArmIK
+from doffsim.ik.stance_grid import StanceGrid
 from doffsim.pipelines.capsules import body_geoms
 from doffsim.pipelines.departure import (
     ITEM_CLEARANCE,
@@ -27,9 +27,10 @@ from doffsim.pipelines.departure import (
     person_capsules,
 )
 from doffsim.pipelines.support import build_support
-from doffsim.process import process_demonstration
-from doffsim.scene import TASK_TOOLS, build_scene
-from doffsim.stance_search import StanceGrid
+from doffsim.process.processed import process_demonstration
+from doffsim.scene.build import build_scene
+from doffsim.scene.handle import PPE_PREFIX
+from doffsim.scene.tasks import TASK_TOOLS
 
 #: A small grid around the stances the planner's search picks.
 GRID = StanceGrid([0.9, 1.0], [0.0, 0.15], [math.pi])

@@ -12,20 +12,21 @@ from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
 from doffsim.ergonomics.posture import PostureExtractor
 from doffsim.errors import DoffsimError
-from doffsim.handle import HUMAN_PREFIX
+from doffsim.evaluate import evaluated
+from doffsim.execute.execution import execute_plan
 from doffsim.human import names as human_names
 from doffsim.human.model import build_human
-from doffsim.ik import ArmIK
+from doffsim.ik.arm import ArmIK
+from doffsim.ik.reachability import ReachabilitySettings, build_reachability_map
+from doffsim.ik.stance_grid import StanceGrid
 from doffsim.pipelines import support
 from doffsim.pipelines.approach import TOOL_PERSON_GAP, PathCheck, grasp_touch_frames
-from doffsim.pipelines.evaluate import evaluated
-from doffsim.pipelines.execute import execute_plan
 from doffsim.pipelines.transfer import BIN_DROP, GRASP_GAP
-from doffsim.process import process_demonstration
-from doffsim.reachability import ReachabilitySettings, build_reachability_map
-from doffsim.scene import TASK_TOOLS, build_scene
+from doffsim.process.processed import process_demonstration
+from doffsim.scene.build import build_scene
+from doffsim.scene.handle import HUMAN_PREFIX
+from doffsim.scene.tasks import TASK_TOOLS
 from doffsim.stance import Stance
-from doffsim.stance_search import StanceGrid
 
 SUBJECT = "p50-female"
 #: Two stances in front of the robot (the planner's grid has 105; the search

@@ -11,9 +11,11 @@ import pytest
 from doffsim import geometry
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
+from doffsim.evaluate import evaluated
+from doffsim.execute.execution import execute_plan
+from doffsim.execute.safety import REGIONS
+from doffsim.ik.stance_grid import StanceGrid
 from doffsim.pipelines.approach import PathCheck
-from doffsim.pipelines.evaluate import evaluated
-from doffsim.pipelines.execute import execute_plan
 from doffsim.pipelines.retime import TOOL_SPEED
 from doffsim.pipelines.transfer import (
     JOINT_SPEED_LIMITS,
@@ -22,12 +24,11 @@ from doffsim.pipelines.transfer import (
     start_from,
     transfer_plan,
 )
-from doffsim.process import process_demonstration
+from doffsim.process.processed import process_demonstration
 from doffsim.robot import names as robot_names
-from doffsim.safety import REGIONS
-from doffsim.scene import TASK_TOOLS, build_scene
+from doffsim.scene.build import build_scene
+from doffsim.scene.tasks import TASK_TOOLS
 from doffsim.stance import Stance
-from doffsim.stance_search import StanceGrid
 
 #: A small grid around the stances the default search picks (keeps the test short).
 GRID = StanceGrid([0.8, 0.9, 1.0], [0.0, 0.15], [np.pi])

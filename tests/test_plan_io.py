@@ -17,8 +17,8 @@ from doffsim.demo.subjects import subject_from_name
 from doffsim.demo.types import GraspEvent
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.human.names import JOINTS
-from doffsim.plan import ROBOT_JOINTS, Plan
-from doffsim.plan_io import SCHEMA, SCHEMA_VERSION, UNITS, load_plan, plan_header, save_plan
+from doffsim.plan.io import SCHEMA, SCHEMA_VERSION, UNITS, load_plan, plan_header, save_plan
+from doffsim.plan.plan import ROBOT_JOINTS, Plan
 from doffsim.stance import Stance
 
 N = 5
@@ -404,9 +404,9 @@ def test_extra_entries_and_header_fields_are_ignored(tmp_path, valid_file):
 
 def test_io_modules_never_pickle():
     import doffsim.npzio
-    import doffsim.plan_io
+    import doffsim.plan.io
 
-    for module in (doffsim.npzio, doffsim.plan_io):
+    for module in (doffsim.npzio, doffsim.plan.io):
         assert "import pickle" not in Path(module.__file__).read_text()
     assert "allow_pickle=False)" in Path(doffsim.npzio.__file__).read_text()
 
@@ -414,7 +414,7 @@ def test_io_modules_never_pickle():
 def test_npzio_imports_first():
     """doffsim.npzio imports on its own (doffsim.demo imports it; no import cycle)."""
     result = subprocess.run(
-        [sys.executable, "-c", "import doffsim.npzio, doffsim.plan_io"],
+        [sys.executable, "-c", "import doffsim.npzio, doffsim.plan.io"],
         capture_output=True,
         text=True,
         timeout=120,

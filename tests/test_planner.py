@@ -6,9 +6,9 @@ import pytest
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
 from doffsim.errors import DoffsimError
-from doffsim.ik import clear_solve_cache
+from doffsim.ik.arm import clear_solve_cache
 from doffsim.planner import PlannerSettings, default_workers, plan_segment
-from doffsim.process import process_demonstration
+from doffsim.process.processed import process_demonstration
 
 
 @pytest.fixture(scope="module")

@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 from ppe_helpers import site_pose, stand
 
-from doffsim.grasp import grasp
-from doffsim.ik import ArmIK, set_arm
+from doffsim.ik.arm import ArmIK, set_arm
 from doffsim.ppe.apron import (
     MIDDLE,
     NECK_LOOP,
@@ -22,8 +21,9 @@ from doffsim.ppe.apron import (
 )
 from doffsim.ppe.state import PpeStateReader
 from doffsim.ppe.ties import TieMonitor
-from doffsim.scene import build_scene
-from doffsim.simulate import check_warnings
+from doffsim.scene.build import build_scene
+from doffsim.scene.grasp import grasp
+from doffsim.scene.simulate import check_warnings
 
 SUBJECTS = ["p5-female", "p95-male"]
 #: A step further from Baxter than the goggles' 0.8 m, so that both arms can

@@ -8,15 +8,15 @@ import mujoco
 import numpy as np
 import pytest
 
-import doffsim.scene
+import doffsim.scene.build
 from doffsim.errors import InvalidValueError, UnknownNameError
-from doffsim.grasp import GraspError, grasp, held_by, release
 from doffsim.human.anthropometry import Anthropometry, parse_subject
 from doffsim.ppe import person_ties
 from doffsim.ppe.fitting import HumanSurface
 from doffsim.ppe.item import Mount, PpeDesign, Tie, box_inertia, new_item_spec, pose
 from doffsim.ppe.state import PpeStateReader
 from doffsim.ppe.ties import TieMonitor
+from doffsim.scene.grasp import GraspError, grasp, held_by, release
 
 THRESHOLD = 20.0  # [N]
 
@@ -62,8 +62,8 @@ def _badge(anthropometry):
 
 @pytest.fixture()
 def scene(monkeypatch):
-    monkeypatch.setattr(doffsim.scene, "build_ppe", lambda name, a: _badge(a))
-    model, handle = doffsim.scene.build_scene("p50-male", (0.8, 0.0, math.pi), ppe="apron")
+    monkeypatch.setattr(doffsim.scene.build, "build_ppe", lambda name, a: _badge(a))
+    model, handle = doffsim.scene.build.build_scene("p50-male", (0.8, 0.0, math.pi), ppe="apron")
     data = mujoco.MjData(model)
     handle.reset(model, data)
     return model, handle, data
@@ -116,8 +116,8 @@ def test_a_tie_to_a_part_the_person_carries_ties_the_item_to_them(monkeypatch):
         seam = Tie("cuff_seam", "apron", "ppe/cuff", (0.0, 0.0, 0.0), THRESHOLD)
         return dataclasses.replace(_badge(anthropometry), ties=(seam,))
 
-    monkeypatch.setattr(doffsim.scene, "build_ppe", lambda name, a: design(a))
-    model, handle = doffsim.scene.build_scene("p50-male", (0.8, 0.0, math.pi), ppe="apron")
+    monkeypatch.setattr(doffsim.scene.build, "build_ppe", lambda name, a: design(a))
+    model, handle = doffsim.scene.build.build_scene("p50-male", (0.8, 0.0, math.pi), ppe="apron")
     data = mujoco.MjData(model)
     handle.reset(model, data)
     mujoco.mj_forward(model, data)

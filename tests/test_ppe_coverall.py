@@ -9,9 +9,8 @@ import pytest
 from ppe_helpers import site_pose, stand
 
 from doffsim.errors import InvalidValueError
-from doffsim.grasp import grasp
 from doffsim.human.anthropometry import parse_subject
-from doffsim.ik import ArmIK, set_arm
+from doffsim.ik.arm import ArmIK, set_arm
 from doffsim.ppe.coverall import (
     SLEEVE_TIE_THRESHOLD,
     ZIPPER_TIES,
@@ -21,8 +20,9 @@ from doffsim.ppe.coverall import (
 )
 from doffsim.ppe.state import PpeStateReader
 from doffsim.ppe.ties import TieMonitor
-from doffsim.scene import build_scene
-from doffsim.simulate import check_warnings
+from doffsim.scene.build import build_scene
+from doffsim.scene.grasp import grasp
+from doffsim.scene.simulate import check_warnings
 
 SUBJECTS = ["p5-female", "p95-male"]
 SIDES = ("left", "right")

@@ -13,7 +13,7 @@ from doffsim.ppe.enclosure import (
     band_outline,
     outline_contains_origin,
 )
-from doffsim.scene import build_scene
+from doffsim.scene.build import build_scene
 
 
 def _box(centre, half):

@@ -8,7 +8,6 @@ import pytest
 from ppe_helpers import pull_off_with_robot, stand
 
 from doffsim.errors import ModelError
-from doffsim.grasp import GraspError, grasp
 from doffsim.human.anthropometry import parse_subject
 from doffsim.ppe import faceshield
 from doffsim.ppe.faceshield import (
@@ -19,8 +18,9 @@ from doffsim.ppe.faceshield import (
     visor_shell,
 )
 from doffsim.ppe.state import PpeStateReader
-from doffsim.scene import build_scene
-from doffsim.simulate import check_warnings
+from doffsim.scene.build import build_scene
+from doffsim.scene.grasp import GraspError, grasp
+from doffsim.scene.simulate import check_warnings
 
 SUBJECTS = ["p5-female", "p95-male"]
 #: The least distance the issue allows between the visor and the face [m].

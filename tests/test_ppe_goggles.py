@@ -8,7 +8,7 @@ import pytest
 from ppe_helpers import pull_off_with_robot, stand
 
 from doffsim.ppe.goggles import STRAP_STIFFNESS
-from doffsim.scene import build_scene
+from doffsim.scene.build import build_scene
 
 SUBJECTS = ["p5-female", "p95-male"]
 

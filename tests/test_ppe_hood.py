@@ -10,14 +10,14 @@ import pytest
 from ppe_helpers import site_pose
 
 from doffsim.errors import ModelError
-from doffsim.grasp import grasp
 from doffsim.human.anthropometry import parse_subject
-from doffsim.ik import ArmIK, set_arm
+from doffsim.ik.arm import ArmIK, set_arm
 from doffsim.ppe.hood import BALL, CAPE, MASS, SLACK, build_hood
 from doffsim.ppe.state import PpeStateReader
 from doffsim.robot.baxter import arm_joint_limits
-from doffsim.scene import build_scene
-from doffsim.simulate import check_warnings
+from doffsim.scene.build import build_scene
+from doffsim.scene.grasp import grasp
+from doffsim.scene.simulate import check_warnings
 
 SUBJECTS = ["p5-female", "p95-male"]
 #: 0.9 m in front of Baxter: the lift over a tall subject's head stays within

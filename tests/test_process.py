@@ -10,28 +10,21 @@ from hypothesis import strategies as st
 from mink.lie import SE3
 from scipy.spatial.transform import Rotation
 
+from doffsim import geometry
 from doffsim.demo.types import Demonstration, GraspEvent, Subject
 from doffsim.errors import InvalidValueError
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.names import BODIES, JOINTS
-from doffsim.process import (
-    EPS_A,
-    EPS_V,
+from doffsim.process.changepoint import (
     GEOMETRIC_MARGIN,
-    MIN_STEP,
     OFF_BODY_MIN_DURATION,
-    choose_target_body,
-    compute_body_poses,
-    excluded_bodies,
-    find_critical_points,
     find_geometric_changepoint,
     find_state_changepoint,
-    invert_transforms,
-    process_demonstration,
-    process_segment,
-    purify_motion,
 )
-from doffsim.scene import build_scene
+from doffsim.process.critical_points import EPS_A, EPS_V, MIN_STEP, find_critical_points
+from doffsim.process.processed import process_demonstration, process_segment, purify_motion
+from doffsim.process.target_body import choose_target_body, compute_body_poses, excluded_bodies
+from doffsim.scene.build import build_scene
 from doffsim.segment import Segment
 from doffsim.stance import Stance
 
@@ -133,11 +126,11 @@ def goggles_demo(scene):
 
 def test_invert_transforms_matches_mink_and_numpy():
     T = _random_poses(7, np.random.default_rng(0))
-    inv = invert_transforms(T)
+    inv = geometry.inverse(T)
     np.testing.assert_allclose(inv, np.linalg.inv(T), atol=1e-12)
     for a, b in zip(inv, T, strict=True):
         np.testing.assert_allclose(a, SE3.from_matrix(b).inverse().as_matrix(), atol=1e-12)
-    np.testing.assert_allclose(invert_transforms(T[0]), np.linalg.inv(T[0]), atol=1e-12)
+    np.testing.assert_allclose(geometry.inverse(T[0]), np.linalg.inv(T[0]), atol=1e-12)
 
 
 @settings(max_examples=30, deadline=None)
@@ -150,7 +143,7 @@ def test_purified_motions_keep_the_relative_motion(seed, n):
     np.testing.assert_allclose(body @ out.T_body_part, part, atol=1e-9)
     # 5.8: with the body held at T_b,0, the transfer motion reproduces the relative motion.
     np.testing.assert_allclose(
-        invert_transforms(body[0]) @ out.T_transfer, out.T_body_part, atol=1e-9
+        geometry.inverse(body[0]) @ out.T_transfer, out.T_body_part, atol=1e-9
     )
     replay = purify_motion(np.repeat(body[:1], n, axis=0), out.T_transfer)
     np.testing.assert_allclose(replay.T_body_part, out.T_body_part, atol=1e-9)
@@ -225,7 +218,7 @@ def test_goggles_riding_the_head_target_the_head(scene, goggles_demo):
     assert not np.allclose(out.goal_T_body_part, T_HEAD_GOGGLES, atol=1e-3)
     # Purification on the real segment.
     np.testing.assert_allclose(
-        invert_transforms(head[0]) @ out.T_transfer, out.T_body_part, atol=1e-9
+        geometry.inverse(head[0]) @ out.T_transfer, out.T_body_part, atol=1e-9
     )
     np.testing.assert_allclose(
         out.T_support @ out.T_body_part, np.repeat(out.T_world_part[:1], 150, 0), atol=1e-9

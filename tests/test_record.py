@@ -15,7 +15,7 @@ import pytest
 import rerun as rr
 
 from doffsim.errors import DoffsimError, InvalidValueError
-from doffsim.record import SceneRecorder, record_scene
+from doffsim.viz.record import SceneRecorder, record_scene
 
 SMALL_XML = """
 <mujoco>
@@ -315,7 +315,7 @@ def test_file_appears_only_on_close_and_not_on_error(small, tmp_path):
 
 
 def test_full_scene_recording(tmp_path):
-    from doffsim.scene import build_scene
+    from doffsim.scene.build import build_scene
 
     model, handle = build_scene("p50-female", (0.8, 0.0, math.pi), ppe="goggles")
     n = 501  # 10 s at 50 Hz

@@ -4,10 +4,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from doffsim.grasp import grasp
-from doffsim.ik import ArmIK, set_arm
-from doffsim.safety import ISO_TS_15066_LIMITS, REGIONS, SafetyMonitor
-from doffsim.scene import build_scene
+from doffsim.execute.safety import ISO_TS_15066_LIMITS, REGIONS, SafetyMonitor
+from doffsim.ik.arm import ArmIK, set_arm
+from doffsim.scene.build import build_scene
+from doffsim.scene.grasp import grasp
 
 STANCE = (0.75, 0.0, np.pi)
 

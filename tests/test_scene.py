@@ -10,8 +10,8 @@ from doffsim.errors import DoffsimError, InvalidValueError, UnknownNameError
 from doffsim.human import names as human_names
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.robot import names as robot_names
-from doffsim.scene import HUMAN_PREFIX, Stance, build_scene, build_scene_spec
-from doffsim.simulate import step_checked, warning_counts
+from doffsim.scene.build import HUMAN_PREFIX, Stance, build_scene, build_scene_spec
+from doffsim.scene.simulate import step_checked, warning_counts
 
 SUBJECTS = [f"p{p}-{sex}" for sex in ("female", "male") for p in (5, 50, 95)]
 
@@ -91,7 +91,8 @@ def test_handle_ids_point_at_the_named_things():
 
 def test_tools_follow_the_thesis_table():
     """Table 7.1: suction for the goggles and face shield, two grippers otherwise."""
-    from doffsim.scene import TASK_TOOLS
+
+    from doffsim.scene.tasks import TASK_TOOLS
 
     assert sorted(TASK_TOOLS["goggles"].values()) == ["gripper", "suction"]
     assert sorted(TASK_TOOLS["faceshield"].values()) == ["gripper", "suction"]
@@ -146,8 +147,8 @@ def test_bad_scene_arguments(kwargs, error, match):
 
 
 def test_a_rebuilt_scene_is_a_fresh_copy_of_the_same_model():
-    import doffsim.scene as scene_module
-    from doffsim.scene import SCENE_CACHE_SIZE, reuse_scenes
+    import doffsim.scene.build as scene_module
+    from doffsim.scene.build import SCENE_CACHE_SIZE, reuse_scenes
 
     args = ("p50-female", (1.0, 0.0, np.pi))
     fresh, _ = build_scene(*args, ppe="goggles")
@@ -182,7 +183,7 @@ def test_a_rebuilt_scene_is_a_fresh_copy_of_the_same_model():
 
 
 def test_outside_a_reuse_block_every_scene_is_compiled_afresh(monkeypatch):
-    import doffsim.scene as scene_module
+    import doffsim.scene.build as scene_module
 
     settled, _ = build_scene("p50-female", (1.0, 0.0, np.pi), ppe="goggles")
     # A changed constant is seen by the next call (nothing was kept): the

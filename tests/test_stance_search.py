@@ -7,37 +7,36 @@ import mujoco
 import numpy as np
 import pytest
 
-from doffsim import stance_search
-from doffsim.demo.generate import DEMO_STANCE, generate_demonstration
+from doffsim import geometry
+from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.types import Subject
 from doffsim.errors import InvalidValueError, UnknownNameError
 from doffsim.human.anthropometry import Anthropometry
-from doffsim.ik import ArmIK
-from doffsim.process import invert_transforms, process_demonstration
-from doffsim.reachability import (
+from doffsim.ik import stance_targets
+from doffsim.ik.arm import ArmIK
+from doffsim.ik.closest_fit import closest_fit
+from doffsim.ik.reachability import (
     ReachabilitySettings,
     arm_kinematics,
     build_reachability_map,
     robot_kinematics,
 )
-from doffsim.robot import names
-from doffsim.scene import TASK_TOOLS, build_scene
-from doffsim.stance import Stance, stance_to_world
-from doffsim.stance_search import (
+from doffsim.ik.stance_grid import StanceGrid, default_grid
+from doffsim.ik.stance_search import (
     BATCH_MIN_STANCES,
     CLOSEST_FIT,
     FEASIBLE,
     UNREACHABLE,
-    StanceGrid,
-    closest_fit,
-    default_grid,
-    plot_stance_grid,
-    resample_waypoints,
     search_stances,
     search_stances_brute_force,
-    transfer_targets,
-    world_targets,
 )
+from doffsim.ik.stance_targets import resample_waypoints, transfer_targets, world_targets
+from doffsim.process.processed import process_demonstration
+from doffsim.robot import names
+from doffsim.scene.build import build_scene
+from doffsim.scene.tasks import ROBOT_GRASP_SITES, TASK_TOOLS
+from doffsim.stance import DEMO_STANCE, Stance, stance_to_world
+from doffsim.viz.plots import plot_stance_grid
 
 SUBJECT = Subject("p50-female", Anthropometry.from_percentile(50, "female"))
 GOGGLES_TOOLS = TASK_TOOLS["goggles"]
@@ -113,7 +112,7 @@ def _synthetic_q(arm, n=8):
 
 
 def _synthetic_targets(kinematics, arms=names.ARMS, n=8):
-    T_stance_world = invert_transforms(stance_to_world(S0))
+    T_stance_world = geometry.inverse(stance_to_world(S0))
     return {arm: T_stance_world @ kinematics[arm].fk(_synthetic_q(arm, n)) for arm in arms}
 
 
@@ -245,7 +244,7 @@ def test_transfer_targets_reject_bad_requests(goggles, monkeypatch):
         transfer_targets(processed, model, handle, arms=("left",))
     with pytest.raises(UnknownNameError):
         transfer_targets(processed, model, handle, arms=("middle",))
-    monkeypatch.setattr(stance_search, "TRANSFER_GRASP_SITES", {"goggles": {"right": "visor_lip"}})
+    monkeypatch.setattr(stance_targets, "ROBOT_GRASP_SITES", {"goggles": {"right": "visor_lip"}})
     with pytest.raises(UnknownNameError, match="visor_lip"):
         transfer_targets(processed, model, handle)
     bare_model, bare_handle = build_scene(SUBJECT.anthropometry, DEMO_STANCE)
@@ -254,8 +253,8 @@ def test_transfer_targets_reject_bad_requests(goggles, monkeypatch):
 
 
 def test_grasp_site_table_names_every_item():
-    assert set(stance_search.TRANSFER_GRASP_SITES) == set(TASK_TOOLS)
-    for task, sites in stance_search.TRANSFER_GRASP_SITES.items():
+    assert set(ROBOT_GRASP_SITES) == set(TASK_TOOLS)
+    for task, sites in ROBOT_GRASP_SITES.items():
         suction = [a for a, t in TASK_TOOLS[task].items() if t == "suction"]
         assert set(sites) == (set(suction) if suction else set(names.ARMS))
 
@@ -332,7 +331,7 @@ def test_goggles_search_agrees_with_brute_force(goggles, goggles_targets, goggle
     assert FEASIBLE in set(slow.status) and UNREACHABLE in set(slow.status)
     assert (fast.status == slow.status).mean() >= 0.99
     assert fast.ik_iterations <= slow.ik_iterations
-    # The same iterations (doffsim.ik_batch), the QPs solved apart: equal up to rounding.
+    # The same iterations (doffsim.ik.batch), the QPs solved apart: equal up to rounding.
     for s in fast.indices(FEASIBLE):
         np.testing.assert_allclose(
             fast.trajectories[s]["right"].q, slow.trajectories[s]["right"].q, rtol=0, atol=1e-8
@@ -372,7 +371,7 @@ def test_synthetic_two_arm_task(grippers_kin, grippers_map, grippers_ik):
 
 
 def _assert_batched_is_one_by_one(targets, grid, tools, reach_map, ik, **budget):
-    """The batched search (doffsim.ik_batch) against the one-by-one one: the same search.
+    """The batched search (doffsim.ik.batch) against the one-by-one one: the same search.
 
     Same statuses, solves, iterations and choice; joints within 1e-7 rad
     (rounding, amplified along a path; tests/test_ik_batch.py).

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from doffsim.errors import DoffsimError, InvalidValueError
-from doffsim.study import COLUMNS, CONDITIONS, StudyConfig, choose_assisted, run_study
+from doffsim.study.study import COLUMNS, CONDITIONS, StudyConfig, choose_assisted, run_study
 
 CONFIG = StudyConfig(subjects=2, tasks=("goggles", "faceshield"), population=4, iterations=1,
                      stance_xs=(0.9, 1.0), stance_ys=(0.0, 0.15))
@@ -103,7 +103,7 @@ def test_bad_configuration(kwargs, match):
 def test_the_longest_units_run_first_and_the_table_keeps_its_order(tmp_path, monkeypatch):
     # The work is ordered by UNIT_SECONDS (longest first, table order among
     # equals); scores.csv stays in table order whatever order units finish in.
-    import doffsim.study as study_module
+    import doffsim.study.study as study_module
 
     config = StudyConfig(subjects=2, tasks=("goggles", "hood", "apron"))
     ran = []
@@ -114,7 +114,7 @@ def test_the_longest_units_run_first_and_the_table_keeps_its_order(tmp_path, mon
         return task, name, f"not run ({task} {name})"  # a failure row keeps it short
 
     monkeypatch.setattr(study_module, "_work", fake_work)
-    import doffsim.study_report as report
+    import doffsim.study.report as report
 
     monkeypatch.setattr(report, "write_report", lambda *a: None)  # no table of no units
     run_study(config, tmp_path, jobs=1)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from doffsim.errors import DoffsimError
-from doffsim.handle import PPE_PREFIX
-from doffsim.scene import build_scene
-from doffsim.video import Clip, _set_part_poses, write_side_by_side
+from doffsim.scene.build import build_scene
+from doffsim.scene.handle import PPE_PREFIX
+from doffsim.viz.video import Clip, _set_part_poses, write_side_by_side
 
 
 @pytest.fixture(scope="module")

@@ -28,7 +28,7 @@ Example::
 
 Grasp events come from an optional second file with the header row
 ``time,grasper,site,part,action`` (any column order): time [s] on the same
-clock as the frames; grasper one of ``doffsim.grasp.GRASPERS``
+clock as the frames; grasper one of ``doffsim.scene.grasp.GRASPERS``
 (``human/left``...); site and part unprefixed PPE names (the part must be
 one of the frames file's parts); action ``grasp`` or ``release``; rows in
 time order.

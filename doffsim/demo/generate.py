@@ -1,11 +1,11 @@
 """Runs a doffing script in the simulation and records the demonstration.
 
 The person is driven by posture servos toward configurations that the
-human IK (``doffsim.human_ik``) finds for each ``Move``: the servo targets
+human IK (``doffsim.ik.human``) finds for each ``Move``: the servo targets
 follow a minimum-jerk path in joint space from where the body is to the
 IK solution, with the subject's style (speed, pauses, target noise, a slow
 tremor). PPE moves only because the physics moves it: hands grasp sites
-with ``doffsim.grasp`` welds, straps snap back, ties break
+with ``doffsim.scene.grasp`` welds, straps snap back, ties break
 (``TieMonitor``). Frames are recorded at ``RECORD_HZ``.
 """
 
@@ -18,7 +18,7 @@ from types import MappingProxyType
 import mujoco
 import numpy as np
 
-from doffsim.demo.script import (
+from doffsim.demo.steps import (
     Event,
     Grasp,
     Move,
@@ -32,25 +32,15 @@ from doffsim.demo.script import (
 )
 from doffsim.demo.types import Demonstration, GraspEvent, Subject
 from doffsim.errors import DoffsimError, unknown_name
-from doffsim.grasp import GraspError, grasp, held_by, release
-from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX, SceneHandle
 from doffsim.human import names
-from doffsim.human_ik import HandTarget, HumanIK
+from doffsim.ik.human import HandTarget, HumanIK
 from doffsim.ppe.state import PpeStateReader
 from doffsim.ppe.ties import TieMonitor
-from doffsim.scene import build_scene
-from doffsim.simulate import check_warnings
-from doffsim.stance import Stance, stance_to_world
-
-#: Where the person stands for an unassisted demonstration: 1.25 m in front
-#: of Baxter, facing it, out of reach of its arms at home (which reach
-#: x = 0.65 m); the robot does nothing in an unassisted demonstration.
-DEMO_STANCE = Stance(1.25, 0.0, 3.141592653589793)
-
-#: Where the person stands for an unassisted demonstration: 1.25 m in front
-#: of Baxter, facing it, out of reach of its arms at home (which reach
-#: x = 0.65 m); the robot does nothing in an unassisted demonstration.
-DEMO_STANCE = Stance(1.25, 0.0, 3.141592653589793)
+from doffsim.scene.build import build_scene
+from doffsim.scene.grasp import GraspError, grasp, held_by, release
+from doffsim.scene.handle import HUMAN_PREFIX, PPE_PREFIX, SceneHandle
+from doffsim.scene.simulate import check_warnings
+from doffsim.stance import DEMO_STANCE, Stance, stance_to_world
 
 #: Control and recording rate [Hz]: an integer number of 2 ms physics steps.
 RECORD_HZ = 50.0

@@ -13,8 +13,8 @@ import mujoco
 import numpy as np
 
 from doffsim.demo.types import Demonstration
-from doffsim.handle import PPE_PREFIX, SceneHandle
-from doffsim.scene import build_scene
+from doffsim.scene.build import build_scene
+from doffsim.scene.handle import PPE_PREFIX, SceneHandle
 
 
 class DemonstrationScene(NamedTuple):

@@ -22,10 +22,10 @@ from typing import NamedTuple
 import numpy as np
 
 from doffsim.errors import InvalidValueError, unknown_name
-from doffsim.grasp import GRASPERS
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.names import JOINTS
 from doffsim.ppe import PPE_ITEMS
+from doffsim.scene.grasp import GRASPERS
 from doffsim.stance import Stance
 from doffsim.validation import frozen, frozen64, real_array, real_scalar
 

@@ -126,7 +126,7 @@ from doffsim.human import names
 from doffsim.validation import real_array, real_scalar
 
 if TYPE_CHECKING:
-    from doffsim.scene import SceneHandle
+    from doffsim.scene.build import SceneHandle
 
 DEFAULT_NEUTRAL_TOLERANCE_DEG = 5.0
 """Default neutral tolerance [deg]: smaller trunk, neck and wrist angles count as 0."""

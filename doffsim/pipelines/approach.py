@@ -15,9 +15,9 @@ import mujoco
 import numpy as np
 
 from doffsim import contacts
-from doffsim.handle import descends
-from doffsim.ik import ArmIK
+from doffsim.ik.arm import ArmIK
 from doffsim.robot import names as robot_names
+from doffsim.scene.handle import descends
 
 #: Along its approach and carry the robot keeps this clearance from the
 #: person [m], checked every PATH_CHECK_EVERY-th frame, and SELF_GAP [m]

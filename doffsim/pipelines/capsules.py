@@ -6,7 +6,7 @@ planner instead approximates the person by the capsules of their collision
 geometry (boxes and spheres become capsules or spheres that contain them)
 and the robot and the PPE by probe spheres, and measures signed distances in
 batched numpy. The chosen plan is then checked with MuJoCo's exact geometry
-(``doffsim.safety``).
+(``doffsim.execute.safety``).
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ goggles' strap, a hood's dome) swing on the way, and taking them as rigid
 where they were worn would send the tools up over the head, dragging the
 strap across the skull. The person is taken as still (the posture they hold
 meanwhile), so the test is of the plan's geometry; the executed plan is
-checked in the full simulation (``doffsim.safety``).
+checked in the full simulation (``doffsim.execute.safety``).
 """
 
 from __future__ import annotations
@@ -30,8 +30,8 @@ import numpy as np
 
 from doffsim import geometry
 from doffsim.errors import InvalidValueError
-from doffsim.handle import HUMAN_PREFIX
 from doffsim.pipelines.capsules import Capsules, geom_capsules, nearest_capsule_distance_within
+from doffsim.scene.handle import HUMAN_PREFIX
 
 #: Clearance the carried item keeps from the person [m] (a doffsim choice:
 #: the fabric's sway and the servos' lag on the way to the bin).

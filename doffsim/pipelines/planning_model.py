@@ -11,7 +11,7 @@ the costs need: tool and part poses, capsules of the moving collision geoms,
 face and hand points. Contacts are off and the step is 10 ms (two per
 demonstration frame); distances come from capsules in numpy
 (``doffsim.pipelines.capsules``). The chosen plan is then executed in the
-full scene (contacts, 2 ms) to check it (``doffsim.pipelines.execute``).
+full scene (contacts, 2 ms) to check it (``doffsim.execute.execution``).
 """
 
 from __future__ import annotations
@@ -23,12 +23,12 @@ from types import MappingProxyType
 import mujoco
 import numpy as np
 
-from doffsim.grasp import grasp
-from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX, descends
 from doffsim.human import names as human_names
 from doffsim.pipelines.capsules import Capsules, geom_capsules
 from doffsim.robot import names as robot_names
-from doffsim.scene import build_scene, build_scene_spec
+from doffsim.scene.build import build_scene, build_scene_spec
+from doffsim.scene.grasp import grasp
+from doffsim.scene.handle import HUMAN_PREFIX, PPE_PREFIX, descends
 from doffsim.stance import Stance
 
 #: Planning step [s]: half the demonstration's frame period (50 Hz frames,

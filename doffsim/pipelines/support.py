@@ -6,7 +6,7 @@ Build (:func:`build_support`) then solve (:func:`solve_support`):
    item where it is worn at the start of the support motion (its first
    transform, eq. 5.9, is the body's own pose: the person stands in the
    neutral posture, the item sits on them). The stance is the grid search
-   of eq. 5.10 over that single waypoint (``doffsim.stance_search``) unless
+   of eq. 5.10 over that single waypoint (``doffsim.ik.stance_search``) unless
    given; exact IK (:class:`doffsim.ik.ArmIK`) gives the robot's holding
    configuration, which it keeps while the person moves.
 2. **Expected human motion.** The demonstrated pose of the held part
@@ -21,7 +21,7 @@ Build (:func:`build_support`) then solve (:func:`solve_support`):
    pose, with the feet fixed where the person stands (the pelvis moves, the
    trunk, neck and legs bend), smoothed (:data:`SMOOTHING`), then slowed
    where it would move a joint faster than a person does
-   (:data:`PERSON_JOINT_SPEEDS`, from ``doffsim.human_ik``).
+   (:data:`PERSON_JOINT_SPEEDS`, from ``doffsim.ik.human``).
 3. **Shooting optimisation** (``doffsim.optimize``): candidates are smooth
    offsets (zero at the critical points, §6.0.2) of the hips and knees (the
    pelvis and the ankles follow by a per-frame linear map that keeps the
@@ -61,13 +61,15 @@ from doffsim import geometry
 from doffsim.demo.types import Demonstration, GraspEvent
 from doffsim.ergonomics.cost_field import COST_FIELD_DIMS, smoothed_reba_cost
 from doffsim.errors import DoffsimError, InvalidValueError
-from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX, descends
 from doffsim.human import names as human_names
 from doffsim.human.model import build_human
-from doffsim.human_ik import ARM_SPEED, SPINE_SPEED
-from doffsim.ik import JOINT_SPEEDS, ArmIK, Stall
-from doffsim.ik_limits import JointBoxLimit, NearCollisionLimit
-from doffsim.ik_qp import PostureTask, solve_ik_velocity
+from doffsim.ik.arm import JOINT_SPEEDS, ArmIK, Stall
+from doffsim.ik.human import ARM_SPEED, SPINE_SPEED
+from doffsim.ik.limits import JointBoxLimit, NearCollisionLimit
+from doffsim.ik.qp import PostureTask, solve_ik_velocity
+from doffsim.ik.reachability import ReachabilityMap
+from doffsim.ik.stance_grid import StanceGrid
+from doffsim.ik.stance_search import FEASIBLE, search_stances
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D, HANDS_TO_FACE_RATE_HZ
 from doffsim.optimize import OffsetSpline, OptimizationResult, build_problem, solve_cem
 from doffsim.optimize.rollout import RolloutEvaluator
@@ -102,18 +104,15 @@ from doffsim.pipelines.transfer import (
     drop_pose,
     planning_grid,
 )
-from doffsim.plan import Plan
-from doffsim.process import ProcessedSegment, ties_opened_before
-from doffsim.reachability import ReachabilityMap
+from doffsim.plan.plan import Plan
+from doffsim.process.changepoint import ties_opened_before
+from doffsim.process.processed import ProcessedSegment
 from doffsim.robot import names as robot_names
-from doffsim.scene import TASK_TOOLS, build_scene
+from doffsim.scene.build import build_scene
+from doffsim.scene.handle import HUMAN_PREFIX, PPE_PREFIX, descends
+from doffsim.scene.tasks import ROBOT_GRASP_SITES, TASK_TOOLS
 from doffsim.stance import Stance, stance_to_world
-from doffsim.stance_search import FEASIBLE, TRANSFER_GRASP_SITES, StanceGrid, search_stances
 from doffsim.validation import frozen64
-
-#: Which PPE site each robot arm holds, per task: the same table as the
-#: transfer pipeline (Table 7.1).
-ROBOT_GRASP_SITES = TRANSFER_GRASP_SITES
 
 #: Root slide speed limit of the person [m/s] (a doffsim choice: a slow squat).
 ROOT_SPEED = 0.3
@@ -828,7 +827,7 @@ def build_support(
         and (search_result is None or bool(search_result.feasible)),
         ik_error=err_p, ik_rotation_error=err_r, path_intrusion=robot.intrusion,
         stances_tried=tuple(r.stance for r in tried), stance_search=search_result,
-        opened_ties=ties_opened_before(demo, processed.segment.start_index),
+        opened_ties=ties_opened_before(demo.ppe_state, processed.segment.start_index),
     )
 
 

@@ -6,7 +6,7 @@ Build (:func:`build_transfer`) then solve (:func:`solve_transfer`):
    target body, ``T^b_part,i`` (eq. 5.7), replayed on the body as the person
    holds their neutral posture (the demonstration's first frame, q_h0):
    the purified transfer motion (eq. 5.8) for the planned scene.
-2. Stance: the grid search of eq. 5.10 (``doffsim.stance_search``) places
+2. Stance: the grid search of eq. 5.10 (``doffsim.ik.stance_search``) places
    the person where the robot's tool(s) can follow it; IK gives the nominal
    joint trajectory. After the removal/placement changepoint (eq. 6.1) the
    tool carries the item to the robot's bin beside the robot, the part it
@@ -39,8 +39,10 @@ import numpy as np
 from doffsim import geometry
 from doffsim.demo.types import Demonstration, GraspEvent
 from doffsim.errors import DoffsimError, InvalidValueError
-from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX
-from doffsim.ik import JOINT_SPEEDS, ArmIK
+from doffsim.ik.arm import JOINT_SPEEDS, ArmIK
+from doffsim.ik.reachability import ReachabilityMap
+from doffsim.ik.stance_grid import StanceGrid
+from doffsim.ik.stance_search import search_stances
 from doffsim.metrics.legibility import legibility
 from doffsim.optimize import (
     OffsetSpline,
@@ -82,17 +84,14 @@ from doffsim.pipelines.retime import (
     joint_retime_indices,
     retime_indices,
 )
-from doffsim.plan import Plan
-from doffsim.process import ProcessedSegment, ties_opened_before
-from doffsim.reachability import ReachabilityMap
+from doffsim.plan.plan import Plan
+from doffsim.process.changepoint import ties_opened_before
+from doffsim.process.processed import ProcessedSegment
 from doffsim.robot import names as robot_names
-from doffsim.scene import ROBOT_BIN_CENTRE, TASK_TOOLS, build_scene
+from doffsim.scene.build import ROBOT_BIN_CENTRE, build_scene
+from doffsim.scene.handle import HUMAN_PREFIX, PPE_PREFIX
+from doffsim.scene.tasks import ROBOT_GRASP_SITES, TASK_TOOLS
 from doffsim.stance import Stance, stance_to_world
-from doffsim.stance_search import TRANSFER_GRASP_SITES, StanceGrid, search_stances
-
-#: Which PPE site each robot arm holds, per task (Table 7.1; the person's
-#: left side is on the robot's right).
-ROBOT_GRASP_SITES = TRANSFER_GRASP_SITES
 
 #: Where the tool lets go over the robot's bin: 0.3 m above its rim [m, world].
 BIN_DROP = (ROBOT_BIN_CENTRE[0], ROBOT_BIN_CENTRE[1], 0.85)
@@ -137,7 +136,7 @@ MAX_STANCE_TRIES = 8
 #: A waypoint counts as reached within this tool position error [m].
 IK_TOLERANCE = 2e-3
 DAMPING = 0.05  # damped least squares for the part-to-joint map
-#: The planner's stance grid (coarser than ``doffsim.stance_search.default_grid``,
+#: The planner's stance grid (coarser than ``doffsim.ik.stance_search.default_grid``,
 #: whose 1183 cells take minutes of exact IK): x [m], y [m], θ [rad].
 PLANNING_XS = np.round(np.arange(0.6, 1.2 + 1e-9, 0.1), 6)
 PLANNING_YS = np.round(np.arange(-0.3, 0.3 + 1e-9, 0.15), 6)
@@ -479,7 +478,7 @@ def build_transfer(
         and (search_result is None or bool(search_result.feasible)),
         ik_errors=worst, joint_speed_ratio=speed_ratio, approach_intrusion=intrusion,
         stance_search=search_result,
-        opened_ties=ties_opened_before(demo, processed.segment.start_index),
+        opened_ties=ties_opened_before(demo.ppe_state, processed.segment.start_index),
     )
 
 

@@ -15,11 +15,18 @@ import mujoco
 import numpy as np
 
 from doffsim.errors import InvalidValueError, unknown_name
-from doffsim.handle import HUMAN_PREFIX, PPE_PREFIX, SceneHandle
 from doffsim.ppe.enclosure import BodyEnclosure
+from doffsim.scene.handle import HUMAN_PREFIX, PPE_PREFIX, SceneHandle
 
 #: A strap within this of its lower limit has collapsed [m].
 COLLAPSED_WITHIN = 0.005
+
+#: Names of a demonstration's PPE state channels (``Demonstration.ppe_state``),
+#: one value per frame: the item on the body (bool), the strap's length [m],
+#: and, per tie, whether it has released (bool; ``TIE_RELEASED_PREFIX + name``).
+ON_BODY = "on_body"
+STRAP_EXTENSION = "strap_extension"
+TIE_RELEASED_PREFIX = "tie_released:"
 
 
 @dataclass(frozen=True)

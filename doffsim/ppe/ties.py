@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 from doffsim.errors import InvalidValueError
-from doffsim.handle import SceneHandle
+from doffsim.scene.handle import SceneHandle
 
 FILTER_TIME = 0.01  # [s]
 

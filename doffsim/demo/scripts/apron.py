@@ -1,0 +1,113 @@
+"""The apron's unassisted script: taken at the waist, pulled forward until both ties give."""
+
+from __future__ import annotations
+
+from doffsim.demo.postures import ARMS_FORWARD, arm_posture
+from doffsim.demo.scripts.common import (
+    STEP_BACK,
+    TOWARD_BIN,
+    both_hands,
+    deg,
+    held,
+    toward_bin,
+    turn_back_and_rest,
+)
+from doffsim.demo.steps import (
+    Grasp,
+    Move,
+    Release,
+    Step,
+    Wait,
+    at_site,
+)
+
+#: Apron (doffsim choices, in the ranges of DOFFING_PROTOCOLS.md): the trunk
+#: leans forward 25 deg (20-30 deg) so that the apron hangs away; the hands
+#: take its sides at the waist with the elbows bent (an IK seed and rest
+#: posture [deg]).
+APRON_LEAN = deg(25)
+APRON_REACH = arm_posture(shoulder_abduction=20, elbow_flexion=90)
+#: How far the held apron goes on toward the bin once the body has turned,
+#: and how much higher [m] (its hem clears the rim), then how far it is
+#: lowered into the bin before the hands let go [m] (the hem inside the bin).
+APRON_OVER_BIN = (0.35, 0.15)
+APRON_INTO_BIN = 0.25
+#: Then the hands push on toward the bin's far side [m], tipping the apron
+#: (its hem in the bin) away from the person before they let go. Without it
+#: ~1 drop in 10 fell back over the near rim onto the feet (42 subjects).
+APRON_TIP = (0.2, 0.0)
+
+
+def apron() -> tuple[Step, ...]:
+    """Apron: taken at the sides of the waist, pulled forward until both ties give, binned.
+
+    CDC/WHO pinch the neck loop near the shoulders first; doffsim's human
+    cannot (a deviation forced by the model, not a protocol choice): its hand
+    grasp site comes no closer than ~2 cm to the bib's ``neck_left`` and
+    ``neck_right`` sites, 13 cm from the shoulder joint, with the elbow at
+    its 150 deg limit, and in that pose the forearm lies on the rigid bib and
+    presses it with 10-70 N, which breaks the ties before any grasp. So the
+    hands take the apron at the waist ties' level and one forward pull breaks
+    the waist tie and then the neck loop:
+
+    1. Lean forward (the apron hangs away). 2. Both hands take the apron's
+    sides at the waist (``waist_left``, ``waist_right``), approached from
+    the front and outside. 3. Pull it forward, away from the body (the waist
+    tie gives, then the neck loop as the bib is dragged forward), then down.
+    4. Hold it away from the body (the bib and skirt fold about their hinges;
+    rigid panels cannot be rolled into a bundle). 5. Turn to the bin, hold it
+    over it (slowly: the skirt swings on its hinge), lower it in and tip it
+    away from the body (so that it falls into the bin, not back out toward
+    the feet), let go. 6. Arms out of its way and a step back from the bin;
+    turn back (the person ends a step back and to the left of where they
+    stood); arms down, a little away from the hips.
+    """
+    sites = {"left": "waist_left", "right": "waist_right"}
+    return (
+        Move({}, {"lumbar_flexion": APRON_LEAN}, 1.0, "lean forward"),
+        Move(
+            both_hands(lambda side: at_site(sites[side], (0.0, 0.0, -0.08), face=False)),
+            APRON_REACH,
+            0.8,
+            "hands to the sides of the apron at the waist",
+            seed=APRON_REACH,
+        ),
+        Move(
+            both_hands(lambda side: at_site(sites[side], (0.0, 0.0, -0.01), face=False)),
+            APRON_REACH,
+            0.5,
+            "take the apron at the waist",
+            seed=APRON_REACH,
+        ),
+        Grasp("left", sites["left"]),
+        Grasp("right", sites["right"]),
+        Move(
+            held(sites, (0.20, 0.0, 0.0), "torso"),
+            {},
+            1.0,
+            "pull it forward, away from the body: the ties give",
+        ),
+        Move(held(sites, (0.08, 0.0, -0.15), "torso"), {}, 0.8, "pull forward and down"),
+        Move(
+            held(sites, (0.10, 0.0, 0.20), "stance"),
+            {"lumbar_flexion": deg(10)},
+            0.8,
+            "hold it forward, away from the body",
+        ),
+        Move({}, {"root_yaw": TOWARD_BIN, "lumbar_flexion": deg(15)}, 1.2, "turn to the bin"),
+        Move(held(sites, toward_bin(*APRON_OVER_BIN), "stance"), {}, 1.5, "hold it over the bin"),
+        Move(
+            held(sites, (0.0, 0.0, -APRON_INTO_BIN), "stance"),
+            {"lumbar_flexion": deg(25)},
+            1.0,
+            "lower it into the bin",
+        ),
+        Move(held(sites, toward_bin(*APRON_TIP), "stance"), {}, 0.6, "tip it away"),
+        Release("left"),
+        Release("right"),
+        Move(
+            {}, {**ARMS_FORWARD, **STEP_BACK}, 0.6, "hands out of its way, step back from the bin"
+        ),
+        Wait(0.3, "let it fall"),
+        *turn_back_and_rest(),
+    )

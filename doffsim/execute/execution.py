@@ -1,0 +1,272 @@
+"""Executing a plan in the full simulation: contacts, ties, 2 ms steps (the check).
+
+The planners score candidates in a reduced, contact-free model
+(``doffsim.pipelines.planning_model``); the chosen plan is then replayed
+here in the full scene — the person, the robot and the PPE with every
+contact, the item's ties breaking by force — to verify that it works: the
+item comes off, nobody is pushed through, no contact force exceeds its
+ISO/TS 15066 limit (:class:`doffsim.execute.safety.SafetyMonitor`). The executed
+trajectory is what the plan's scores (λ, E, MS, S) are computed from.
+
+Servo targets are interpolated linearly between the plan's frames; grasp
+events switch the grasp welds on and off at their times. If the plan starts
+away from the scene's home pose, a pre-roll (:data:`PRE_ROLL`) first moves
+the person and the robot there with the item worn (not part of the plan's
+clock). After the last frame the scene runs on for :data:`SETTLE` so that a
+released item falls and comes to rest.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import mujoco
+import numpy as np
+
+from doffsim import contacts
+from doffsim.demo.generate import TREMOR_TIME
+from doffsim.demo.types import GraspEvent
+from doffsim.errors import unknown_name
+from doffsim.execute.safety import SafetyMonitor, SafetyReport
+from doffsim.human import names as human_names
+from doffsim.plan.plan import Plan
+from doffsim.ppe.state import PpeState, ppe_state
+from doffsim.ppe.ties import TieMonitor
+from doffsim.robot import names as robot_names
+from doffsim.scene.build import build_scene
+from doffsim.scene.grasp import GraspError, grasp, release
+from doffsim.scene.handle import SceneHandle
+from doffsim.scene.simulate import warning_counts
+
+#: Move from home to the plan's first frame before the plan starts [s].
+PRE_ROLL = 1.0
+#: Run on after the last frame so that a released item settles [s].
+SETTLE = 1.0
+#: Clearances and tool speeds are measured every this many physics steps (50 ms;
+#: contact forces every step).
+DISTANCE_EVERY = 25
+#: A grasp closes when the tool or hand is this close to the site [m]
+#: (a little more than the demonstrations' 3 cm: servo lag).
+GRASP_REACH = 0.04
+
+
+@dataclass(frozen=True, eq=False)
+class Execution:
+    """What happened when a plan ran in the full scene.
+
+    Attributes:
+        plan: The plan executed.
+        model: The scene (kept for scoring and rendering).
+        handle: Its handle.
+        times: Plan frame times [s] (n,), then the settling frames.
+        qpos: Full scene configuration at each of those times, (m, nq).
+        contact_force: Largest contact force on the person from the robot or
+            the PPE it holds, over each frame's steps, (m,) [N].
+        plan_frames: How many of the frames belong to the plan (the rest settle).
+        final: The item's state at the end.
+        safety: The safety report over the plan and the settling time.
+        robot_penetration: Deepest robot-to-person contact over the run [m], >= 0.
+        grasp_failures: Events that could not be carried out (too far).
+        released_ties: Ties that broke, in order.
+        warnings: MuJoCo warnings (name -> count); none is expected.
+    """
+
+    plan: Plan
+    model: mujoco.MjModel
+    handle: SceneHandle
+    times: np.ndarray
+    qpos: np.ndarray
+    contact_force: np.ndarray
+    plan_frames: int
+    final: PpeState
+    safety: SafetyReport
+    robot_penetration: float
+    grasp_failures: tuple[GraspEvent, ...] = ()
+    released_ties: tuple[str, ...] = ()
+    warnings: Mapping[str, int] = field(default_factory=lambda: MappingProxyType({}))
+
+    @property
+    def off_body(self) -> bool:
+        """The item ended off the person."""
+        return self.final.off_body
+
+    @property
+    def plan_qpos(self) -> np.ndarray:
+        """Configurations over the plan's frames only, (n, nq)."""
+        return self.qpos[: self.plan_frames]
+
+
+class _Servos:
+    """Writes interpolated plan targets into ``ctrl`` (with the person's tremor, if any)."""
+
+    def __init__(self, handle: SceneHandle, plan: Plan, model: mujoco.MjModel,
+                 tremor: float, seed: int) -> None:
+        self.human = _as_slice(handle.human.actuators)
+        self.arms = {arm: _as_slice(handle.arms[arm].actuators) for arm in robot_names.ARMS}
+        self.plan = plan
+        self.tremor_std = tremor
+        self.rng = np.random.default_rng(seed)
+        self.noise = np.zeros(len(handle.human.actuators))
+        arm_joints = human_names.arm_joints("left") + human_names.arm_joints("right")
+        self.arm_mask = np.array([j in arm_joints for j in human_names.JOINTS])
+        self.low, self.high = model.actuator_ctrlrange[self.human].T
+        self.decay = np.exp(-model.opt.timestep / TREMOR_TIME)
+        self.kick = self.tremor_std * np.sqrt(1.0 - self.decay**2)
+
+    def set(self, data: mujoco.MjData, human: np.ndarray, robot: np.ndarray) -> None:
+        if self.tremor_std > 0:  # the generator's tremor, per physics step
+            self.noise = self.decay * self.noise + self.kick * self.rng.standard_normal(
+                self.noise.size)
+            human = np.minimum(np.maximum(human + np.where(self.arm_mask, self.noise, 0.0),
+                                          self.low), self.high)
+        data.ctrl[self.human] = human
+        data.ctrl[self.arms["left"]] = robot[:7]
+        data.ctrl[self.arms["right"]] = robot[7:]
+
+
+class _Runner:
+    def __init__(self, plan: Plan, tremor: float, seed: int) -> None:
+        self.plan = plan
+        self.model, self.handle = build_scene(
+            plan.subject.anthropometry, plan.stance, ppe=plan.task, tools=dict(plan.tools))
+        model = self.model
+        self.data = mujoco.MjData(model)
+        self.handle.reset(model, self.data)
+        ties = self.handle.ppe_item.ties if self.handle.ppe_item is not None else {}
+        for name in plan.opened_ties:  # opened by the person before the segment
+            if name not in ties:
+                raise unknown_name(f"{plan.task} tie (plan.opened_ties)", name, tuple(ties))
+            self.data.eq_active[ties[name]] = 0
+        self.servos = _Servos(self.handle, plan, model, tremor, seed)
+        self.ties = TieMonitor(model, self.handle)
+        self.safety = SafetyMonitor(model, self.handle)
+        # Collision geoms by their collision bit (doffsim.contacts).
+        self._robot_geom = (model.geom_contype & contacts.ROBOT) > 0
+        self._human_geom = (model.geom_contype & contacts.HUMAN) > 0
+        self.penetration = 0.0
+        self.failures: list[GraspEvent] = []
+        self.released: list[str] = []
+        self.steps = 0
+        self.frame_force = 0.0
+        self.forces: list[float] = []
+
+    def _home(self) -> tuple[np.ndarray, np.ndarray]:
+        h = self.handle
+        human = h.home_qpos[h.human.qpos]
+        robot = np.concatenate([h.home_qpos[h.arms[a].qpos] for a in robot_names.ARMS])
+        return human, robot
+
+    def step(self) -> None:
+        model, data = self.model, self.data
+        mujoco.mj_step(model, data)
+        self.released += self.ties.update(model, data)
+        self.steps += 1
+        self.safety.update(data, distances=self.steps % DISTANCE_EVERY == 0)
+        self.frame_force = max(self.frame_force, self.safety.step_force)
+        n = data.ncon
+        if n:
+            g1, g2 = data.contact.geom1[:n], data.contact.geom2[:n]
+            mask = (self._robot_geom[g1] & self._human_geom[g2]) | (
+                self._robot_geom[g2] & self._human_geom[g1])
+            if mask.any():
+                self.penetration = max(self.penetration, float(-data.contact.dist[:n][mask].min()))
+
+    def pre_roll(self) -> None:
+        plan = self.plan
+        human0, robot0 = self._home()
+        if np.allclose(human0, plan.human_qpos[0], atol=1e-3) and np.allclose(
+                robot0, plan.robot_qpos[0], atol=1e-3):
+            return
+        steps = round(PRE_ROLL / self.model.opt.timestep)
+        for k in range(1, steps + 1):
+            s = _min_jerk(k / steps)
+            self.servos.set(self.data, human0 + s * (plan.human_qpos[0] - human0),
+                            robot0 + s * (plan.robot_qpos[0] - robot0))
+            self.step()
+        self.data.time = 0.0
+
+    def _frame_done(self) -> None:
+        self.forces.append(self.frame_force)
+        self.frame_force = 0.0
+
+    def apply_events(self, t: float, pending: list[GraspEvent]) -> None:
+        while pending and pending[0].time <= t + 1e-9:
+            event = pending.pop(0)
+            if event.action == "grasp":
+                try:
+                    grasp(self.data, event.grasper, event.site, max_distance=GRASP_REACH)
+                except GraspError:
+                    self.failures.append(event)
+            else:
+                release(self.data, event.grasper, event.site)
+
+    def run(self) -> Execution:
+        plan, model, data = self.plan, self.model, self.data
+        self.pre_roll()
+        pending = sorted(plan.events, key=lambda e: e.time)
+        times, qpos = [], []
+        dt = model.opt.timestep
+        self.apply_events(plan.times[0], pending)
+        times.append(plan.times[0])
+        qpos.append(data.qpos.copy())
+        self._frame_done()
+        for k in range(plan.times.size - 1):
+            span = plan.times[k + 1] - plan.times[k]
+            steps = max(round(span / dt), 1)
+            for s in range(1, steps + 1):
+                w = s / steps
+                self.servos.set(data, (1 - w) * plan.human_qpos[k] + w * plan.human_qpos[k + 1],
+                                (1 - w) * plan.robot_qpos[k] + w * plan.robot_qpos[k + 1])
+                self.step()
+                self.apply_events(plan.times[k] + w * span, pending)
+            times.append(plan.times[k + 1])
+            qpos.append(data.qpos.copy())
+            self._frame_done()
+        plan_frames = len(times)
+        frame = float(np.median(np.diff(plan.times)))
+        per_frame = max(round(frame / dt), 1)
+        for k in range(1, round(SETTLE / frame) + 1):
+            for _ in range(per_frame):
+                self.step()
+            times.append(plan.times[-1] + k * per_frame * dt)
+            qpos.append(data.qpos.copy())
+            self._frame_done()
+        mujoco.mj_forward(model, data)
+        return Execution(
+            plan=plan, model=model, handle=self.handle, times=np.array(times),
+            qpos=np.array(qpos), contact_force=np.array(self.forces), plan_frames=plan_frames,
+            final=ppe_state(model, data, self.handle), safety=self.safety.report(),
+            robot_penetration=self.penetration, grasp_failures=tuple(self.failures),
+            released_ties=tuple(self.released), warnings=MappingProxyType(warning_counts(data)),
+        )
+
+
+def _as_slice(indices) -> slice | np.ndarray:
+    """A run of consecutive indices as a slice (cheaper to index with), else the array."""
+    a = np.asarray(indices, dtype=np.int64)
+    if a.size and np.all(np.diff(a) == 1):
+        return slice(int(a[0]), int(a[-1]) + 1)
+    return a
+
+
+def _min_jerk(tau: float) -> float:
+    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+
+
+def execute_plan(plan: Plan, style_noise: bool = False, seed: int | None = None) -> Execution:
+    """Runs a plan in the full scene and reports what happened.
+
+    Args:
+        plan: A plan from a pipeline or :func:`doffsim.plan.io.load_plan`.
+        style_noise: Let the person follow the expected motion with their
+            own tremor (``plan.subject.style.tremor``, as in the
+            demonstrations) instead of exactly.
+        seed: Seed of that noise (default the subject's seed).
+
+    Returns:
+        The :class:`Execution`.
+    """
+    tremor = plan.subject.style.tremor if style_noise else 0.0
+    return _Runner(plan, tremor, plan.subject.seed if seed is None else seed).run()

@@ -1,0 +1,1 @@
+"""Robot-assisted doffing plans, their scores and their files."""

@@ -1,0 +1,180 @@
+"""A robot-assisted doffing plan: what the person and the robot do in one segment.
+
+A :class:`Plan` is what the planning pipelines (``doffsim.pipelines``)
+produce per manipulation segment and what a user replays in simulation
+(:func:`doffsim.execute.execution.execute_plan`), scores and compares with the
+unassisted demonstration. It is self-contained: the subject, the stance and
+the tools rebuild the scene; the trajectories and grasp events drive it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from doffsim.demo.types import GRASP_ACTIONS, GraspEvent, Subject
+from doffsim.errors import InvalidValueError, unknown_name
+from doffsim.human.names import JOINTS
+from doffsim.ppe import PPE_ITEMS
+from doffsim.robot import names as robot_names
+from doffsim.scene.grasp import GRASPERS
+from doffsim.stance import Stance
+from doffsim.validation import frozen64, real_array, real_scalar
+
+#: The two assistance variants of the thesis (§5): the robot pulls the PPE
+#: off a still person, or holds it still while the person moves out.
+VARIANTS = ("transfer", "support")
+#: Robot joint columns of :attr:`Plan.robot_qpos`: both arms, left then right.
+ROBOT_JOINTS = robot_names.arm_joints("left") + robot_names.arm_joints("right")
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """One assisted alternative for one manipulation segment.
+
+    Construction checks shapes, finiteness, times and names, and stores
+    read-only copies of the arrays.
+
+    Attributes:
+        task: The PPE item.
+        variant: ``"transfer"`` or ``"support"``.
+        subject: Who is assisted.
+        stance: Where the person stands, in the robot base frame.
+        tools: Tool per robot arm (``doffsim.scene.TASK_TOOLS[task]``).
+        segment: Index of the demonstration's manipulation segment planned.
+        times: Frame times from 0 [s], strictly increasing, (n,).
+        human_qpos: The person's joints per frame, ``JOINTS`` order, (n, 28) [rad; m].
+        robot_qpos: Both arms' joints per frame, :data:`ROBOT_JOINTS` order,
+            (n, 14) [rad]; an arm the plan does not use holds its home.
+        events: Grasps and releases on the plan's clock (robot and person).
+        costs: The optimiser's cost terms (raw) and ``"total"``.
+        scores: Scores of the executed plan: ``"E_reba"``, ``"E_rula"``
+            [score·s], ``"lambda"`` [m·frame], ``"MS"``, ``"S"`` (eq. 5.19).
+        feasible: The planned path passed its pipeline's checks before
+            execution (a stance where every waypoint is reachable, not a
+            closest fit; within the IK tolerances and Baxter's joint speeds;
+            the robot's paths clear of the person and of its own links, as
+            each pipeline documents).
+        safety: The executed plan's safety report, flattened:
+            ``"min_clearance:<region>"`` [m], ``"peak_force:<region>"`` [N],
+            ``"max_tool_speed_near_head"`` [m/s], ``"safe"`` (1.0 or 0.0).
+        checks: Execution checks: ``"off_body"`` (1.0/0.0),
+            ``"robot_penetration"`` [m], ``"closure_position"`` [m],
+            ``"closure_rotation"`` [rad], ...
+        history: Best cost per optimiser iteration, (k,).
+        opened_ties: The item's ties the person opened before the segment
+            (the coverall's zipper): released when the execution starts.
+    """
+
+    task: str
+    variant: str
+    subject: Subject
+    stance: Stance
+    tools: Mapping[str, str]
+    segment: int
+    times: np.ndarray
+    human_qpos: np.ndarray
+    robot_qpos: np.ndarray
+    events: tuple[GraspEvent, ...] = ()
+    costs: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    scores: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    feasible: bool = True
+    safety: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    checks: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    history: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    opened_ties: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.task not in PPE_ITEMS:
+            raise unknown_name("PPE item", self.task, PPE_ITEMS)
+        if self.variant not in VARIANTS:
+            raise unknown_name("plan variant", self.variant, VARIANTS)
+        if not isinstance(self.subject, Subject):
+            raise InvalidValueError(f"subject must be a Subject; got {type(self.subject).__name__}")
+        object.__setattr__(self, "stance", Stance.parse(self.stance))
+        for arm, tool in dict(self.tools).items():
+            if arm not in robot_names.ARMS:
+                raise unknown_name("arm", arm, robot_names.ARMS)
+            if tool not in robot_names.TOOLS:
+                raise unknown_name("tool", tool, robot_names.TOOLS)
+        object.__setattr__(self, "tools", MappingProxyType(dict(self.tools)))
+        if isinstance(self.segment, bool) or int(self.segment) != self.segment or self.segment < 0:
+            raise InvalidValueError(f"segment must be an index >= 0; got {self.segment!r}")
+        object.__setattr__(self, "segment", int(self.segment))
+        times = frozen64(real_array("times", self.times, "an array (n,) of times [s]"))
+        if times.ndim != 1 or times.size < 2:
+            raise InvalidValueError(f"times must be (n,) with n >= 2 [s]; got shape {times.shape}")
+        bad = np.flatnonzero(~(times[1:] > times[:-1]))
+        if bad.size:
+            i = int(bad[0])
+            raise InvalidValueError(
+                f"times must increase strictly; times[{i + 1}] = {times[i + 1]} follows "
+                f"times[{i}] = {times[i]}")
+        n = times.size
+        human = _shaped("human_qpos", self.human_qpos, (n, len(JOINTS)))
+        robot = _shaped("robot_qpos", self.robot_qpos, (n, len(ROBOT_JOINTS)))
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "human_qpos", human)
+        object.__setattr__(self, "robot_qpos", robot)
+        events = tuple(GraspEvent(*e) for e in self.events)
+        for e in events:
+            if e.grasper not in GRASPERS:
+                raise unknown_name("grasper", e.grasper, GRASPERS)
+            if e.action not in GRASP_ACTIONS:
+                raise unknown_name("grasp action", e.action, GRASP_ACTIONS)
+            if not times[0] - 1e-9 <= e.time <= times[-1] + 1e-9:
+                raise InvalidValueError(
+                    f"event {e} lies outside the plan's times [{times[0]}, {times[-1]}] s")
+        object.__setattr__(self, "events", events)
+        for name in ("costs", "scores", "safety", "checks"):
+            values = {str(k): real_scalar(f"{name}[{k!r}]", v, "a finite real number")
+                      for k, v in dict(getattr(self, name)).items()}
+            object.__setattr__(self, name, MappingProxyType(values))
+        object.__setattr__(self, "feasible", bool(self.feasible))
+        history = frozen64(real_array("history", self.history, "an array (k,) of costs"))
+        if history.ndim != 1:
+            raise InvalidValueError(f"history must be (k,); got shape {history.shape}")
+        object.__setattr__(self, "history", history)
+        opened = tuple(self.opened_ties)
+        if any(not isinstance(t, str) or not t for t in opened) or len(set(opened)) != len(opened):
+            raise InvalidValueError(
+                f"opened_ties must be distinct non-empty tie names; got {self.opened_ties!r}")
+        object.__setattr__(self, "opened_ties", opened)
+
+    @property
+    def duration(self) -> float:
+        """Plan length [s]."""
+        return float(self.times[-1] - self.times[0])
+
+    @property
+    def safe(self) -> bool:
+        """No contact force above its ISO/TS 15066 limit (True before execution)."""
+        return self.safety.get("safe", 1.0) > 0.5
+
+    @property
+    def score(self) -> float:
+        """S = E + λ + 1/MS of the executed plan (inf before it is scored)."""
+        return self.scores.get("S", float("inf"))
+
+    @property
+    def arms(self) -> tuple[str, ...]:
+        """The robot arms that hold the item at some point (from the events)."""
+        used = {e.grasper.split("/")[1] for e in self.events if e.grasper.startswith("robot/")}
+        return tuple(a for a in robot_names.ARMS if a in used)
+
+    def arm_qpos(self, arm: str) -> np.ndarray:
+        """One arm's joints per frame, (n, 7) [rad]."""
+        if arm not in robot_names.ARMS:
+            raise unknown_name("arm", arm, robot_names.ARMS)
+        start = 0 if arm == "left" else 7
+        return self.robot_qpos[:, start : start + 7]
+
+
+def _shaped(name: str, value: object, shape: tuple[int, int]) -> np.ndarray:
+    arr = real_array(name, value, f"an array {shape}")
+    if arr.shape != shape:
+        raise InvalidValueError(f"{name} must have shape {shape}; got {arr.shape}")
+    return frozen64(arr)

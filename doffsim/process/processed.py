@@ -1,0 +1,445 @@
+"""Demonstration processing: what each manipulation phase tells the planners (thesis ch. 5, §6.0.2).
+
+For one :class:`~doffsim.segment.Segment` of a demonstration this computes:
+
+* the **target body part** ``b`` (eq. 5.6, as corrected in DESIGN.md): of all
+  the human's bodies except the grasping arms (hand, forearm *and* upper arm)
+  of the human graspers of the segment (a robot grasper excludes nothing;
+  DESIGN.md excludes the hand and forearm, but a two-handed grasp at the neck
+  carries the upper arms along with the part too, so they would win for the
+  same reason the hand would), the one whose origin has
+  the smallest cumulative distance to the PPE part's origin over the
+  *attached* frames of the segment, i.e. frames ``0 … changepoint``
+  (inclusive). Ties go to the body listed first in
+  :data:`doffsim.human.names.BODIES`. Body poses come from forward kinematics
+  of the demonstrated human joint values.
+* the PPE motion relative to ``b`` (eq. 5.7), ``T^b_ppe,i = (T^0_b,i)⁻¹ T^0_ppe,i``,
+  and the **goal state**, its last value;
+* the **neutral configuration** ``q_h0``: the human's joint values at the
+  segment's first frame;
+* the **purified motions** (eqs. 5.8, 5.9): transfer
+  ``T_transfer,i = T^0_b,0 T^b_ppe,i`` (the PPE's world pose if the body stayed
+  at its first pose) and support ``T_support,i = T^0_ppe,0 (T^b_ppe,i)⁻¹`` (the
+  body's world pose if the PPE stayed at its first pose);
+* the **removal/placement changepoint** (eq. 6.1): the first frame at which
+  the simulated PPE state is no longer "worn" (see :func:`find_state_changepoint`),
+  or for a recorded demonstration without state channels the first frame at
+  which the part has moved :data:`GEOMETRIC_MARGIN` further from ``b`` than
+  at the segment's start (see :func:`find_geometric_changepoint`; ``b`` is
+  then first chosen over the whole segment, the changepoint found from it,
+  and ``b`` chosen again over the frames up to the changepoint). Without a
+  change it is the last index. The removal phase is frames
+  ``0 … changepoint``, the placement phase ``changepoint … n_seg − 1``;
+  they share the changepoint frame;
+* the **critical points** of each phase (eqs. 6.2–6.9, DESIGN.md's sign fix):
+  the phase's endpoints plus the interior frames at which the PPE part's
+  world path ``t_ppe,i`` (as in the thesis) turns by more than ``eps_a`` or
+  its velocity changes by more than ``eps_v``, one frame per run of
+  consecutive such frames (see :func:`find_critical_points`).
+
+All indices in a :class:`ProcessedSegment` are *within the segment*: index 0
+is the segment's ``start_index`` frame of the demonstration. Transforms are
+4×4 homogeneous matrices, positions in metres.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from doffsim import geometry
+from doffsim.demo.types import Demonstration
+from doffsim.errors import InvalidValueError, unknown_name
+from doffsim.ppe import available_items, person_ties
+from doffsim.process.changepoint import (
+    GEOMETRIC_MARGIN,
+    find_geometric_changepoint,
+    find_state_changepoint,
+    has_state_channels,
+)
+from doffsim.process.critical_points import (
+    EPS_A,
+    EPS_V,
+    MIN_STEP,
+    CriticalPoints,
+    find_critical_points,
+)
+from doffsim.process.target_body import (
+    BodyPoses,
+    _full_configuration,
+    _order_bodies,
+    choose_target_body,
+    compute_body_poses,
+)
+from doffsim.scene.handle import SceneHandle
+from doffsim.segment import MIN_DURATION, Segment, segment_demonstration
+from doffsim.validation import frozen, real_array, real_scalar
+
+
+class Purified(NamedTuple):
+    """The PPE motion relative to the body and its purified versions (eqs. 5.7–5.9).
+
+    Attributes:
+        T_body_part: ``T^b_ppe,i = (T^0_b,i)⁻¹ T^0_ppe,i``, (n, 4, 4).
+        T_transfer: ``T^0_b,0 T^b_ppe,i``: the PPE in the world with the body
+            held at its first pose, (n, 4, 4).
+        T_support: ``T^0_ppe,0 (T^b_ppe,i)⁻¹``: the body in the world with the
+            PPE held at its first pose, (n, 4, 4).
+    """
+
+    T_body_part: np.ndarray
+    T_transfer: np.ndarray
+    T_support: np.ndarray
+
+
+@dataclass(frozen=True)
+class ProcessedSegment:
+    """Everything the transfer and support pipelines need from one manipulation phase.
+
+    Arrays are read-only copies. Indices are within the segment
+    (0 = ``segment.start_index``); ``n_seg = segment.n_frames``.
+
+    Attributes:
+        segment: The manipulation phase.
+        times: Frame times of the segment [s], (n_seg,).
+        body: The target body part ``b`` (unprefixed, e.g. ``"head"``).
+        body_distances: Cumulative distance [m] (sum over the attached frames
+            of the part-origin to body-origin distance) of every candidate body.
+        T_world_body: ``T^0_b,i``, (n_seg, 4, 4).
+        T_world_part: ``T^0_ppe,i``, (n_seg, 4, 4).
+        T_body_part: ``T^b_ppe,i`` (eq. 5.7), (n_seg, 4, 4).
+        goal_T_body_part: The goal state ``T^b_ppe,n``, the last of
+            ``T_body_part``, (4, 4).
+        joint_names: The human's joints (the scene's order,
+            :data:`doffsim.human.names.JOINTS`), (hd,).
+        q_neutral: ``q_h0``: the human's joint values at the segment's first
+            frame, in ``joint_names`` order; joints the demonstration lacks
+            are 0 [rad; m for root slides], (hd,).
+        T_transfer: Transfer motion (eq. 5.8), (n_seg, 4, 4).
+        T_support: Support motion (eq. 5.9), (n_seg, 4, 4).
+        changepoint: Index of the removal/placement changepoint (eq. 6.1);
+            ``n_seg − 1`` when the PPE state does not change.
+        changepoint_source: How it was found: ``"state"`` (PPE state
+            channels), ``"geometric"`` (distance fallback) or ``"none"`` (no
+            change found; the last index).
+        removal: Indices of the removal phase, ``range(0, changepoint + 1)``.
+        placement: Indices of the placement phase,
+            ``range(changepoint, n_seg)``; it shares the changepoint frame with
+            the removal phase so that both are continuous trajectories.
+        critical_points: Critical points of each phase (eqs. 6.2–6.9).
+    """
+
+    segment: Segment
+    times: np.ndarray
+    body: str
+    body_distances: Mapping[str, float]
+    T_world_body: np.ndarray
+    T_world_part: np.ndarray
+    T_body_part: np.ndarray
+    goal_T_body_part: np.ndarray  # noqa: N815 (maths name, as T_world_body)
+    joint_names: tuple[str, ...]
+    q_neutral: np.ndarray
+    T_transfer: np.ndarray
+    T_support: np.ndarray
+    changepoint: int
+    changepoint_source: str
+    removal: range
+    placement: range
+    critical_points: CriticalPoints
+
+
+def _check_transforms(name: str, value: object, n: int | None = None) -> np.ndarray:
+    expected = "an array of homogeneous transforms of shape (n, 4, 4)"
+    T = real_array(name, value, expected)
+    if T.ndim != 3 or T.shape[1:] != (4, 4) or T.shape[0] == 0:
+        raise InvalidValueError(f"{name} must be {expected} with n >= 1; got shape {T.shape}")
+    if n is not None and T.shape[0] != n:
+        raise InvalidValueError(f"{name} must hold {n} transforms; got {T.shape[0]}")
+    return T
+
+
+def purify_motion(T_world_body: object, T_world_part: object) -> Purified:
+    """Computes the relative PPE motion and the transfer and support motions (eqs. 5.7–5.9).
+
+    Args:
+        T_world_body: ``T^0_b,i``, the target body's world poses, (n, 4, 4).
+        T_world_part: ``T^0_ppe,i``, the PPE part's world poses, (n, 4, 4).
+
+    Returns:
+        The :class:`Purified` motions. By construction
+        ``(T^0_b,0)⁻¹ T_transfer,i = T^b_ppe,i`` and
+        ``T_support,i T^b_ppe,i = T^0_ppe,0``.
+
+    Raises:
+        InvalidValueError: If either array is not (n, 4, 4) of finite values or
+            their lengths differ.
+    """
+    body = _check_transforms("T_world_body", T_world_body)
+    part = _check_transforms("T_world_part", T_world_part, body.shape[0])
+    T_body_part = geometry.inverse(body) @ part
+    return Purified(
+        T_body_part=T_body_part,
+        T_transfer=body[0] @ T_body_part,
+        T_support=part[0] @ geometry.inverse(T_body_part),
+    )
+
+
+
+def _check_scene(model: mujoco.MjModel | None, handle: SceneHandle | None) -> None:
+    if (model is None) != (handle is None):
+        raise InvalidValueError(
+            "give both model and handle (from doffsim.scene.build_scene) or neither"
+        )
+
+
+def _build_scene(demo: Demonstration) -> tuple[mujoco.MjModel, SceneHandle]:
+    from doffsim.scene.build import build_scene
+
+    return build_scene(demo.subject.anthropometry, demo.stance)
+
+
+def _person_ties(demo: Demonstration) -> frozenset[str] | None:
+    """The ties of the demonstrated item that fasten it to the person; None if not a built item."""
+    if demo.task not in available_items():
+        return None
+    return person_ties(demo.task, demo.subject.anthropometry)
+
+
+def _part_index(demo: Demonstration, part: str) -> int:
+    try:
+        return tuple(demo.part_names).index(part)
+    except ValueError:
+        raise unknown_name("PPE part", part, demo.part_names) from None
+
+
+def _process(
+    demo: Demonstration,
+    segment: Segment,
+    handle: SceneHandle,
+    body_poses: BodyPoses,
+    eps_a: float,
+    eps_v: float,
+    min_step: float,
+    margin: float,
+    merge_runs: bool,
+) -> ProcessedSegment:
+    """Processes one segment given the body poses of its frames (n_seg, m, 4, 4)."""
+    frames = segment.frames
+    n_seg = segment.n_frames
+    T_world_part = _check_transforms(
+        f"demo.part_poses[:, {segment.part!r}]",
+        np.asarray(demo.part_poses)[frames, _part_index(demo, segment.part)],
+        n_seg,
+    )
+    order = _order_bodies(body_poses.names)
+    names = tuple(body_poses.names[k] for k in order)
+    poses = body_poses.poses[:, order]
+    if poses.shape[0] != n_seg:
+        raise InvalidValueError(
+            f"body poses cover {poses.shape[0]} frames; the segment has {n_seg}"
+        )
+    part_t = T_world_part[:, :3, 3]
+    body_t = poses[:, :, :3, 3]
+
+    ppe_state = dict(demo.ppe_state)
+    source = "none"
+    if has_state_channels(ppe_state):
+        changepoint = find_state_changepoint(
+            ppe_state, demo.times, frames, person_ties=_person_ties(demo)
+        )
+        if changepoint is not None:
+            source = "state"
+        attached = n_seg if changepoint is None else changepoint + 1
+        body, distances = choose_target_body(
+            part_t[:attached], names, body_t[:attached], segment.graspers
+        )
+    else:
+        # The attached frames depend on the body and the body on them: choose
+        # over the whole segment, find the changepoint from that body, then
+        # choose again over the frames up to it.
+        body, _ = choose_target_body(part_t, names, body_t, segment.graspers)
+        gap = np.linalg.norm(part_t - body_t[:, names.index(body)], axis=1)
+        changepoint = find_geometric_changepoint(gap, margin)
+        attached = n_seg if changepoint is None else changepoint + 1
+        body, distances = choose_target_body(
+            part_t[:attached], names, body_t[:attached], segment.graspers
+        )
+        if changepoint is not None:
+            source = "geometric"
+    if changepoint is None:
+        changepoint = n_seg - 1
+
+    T_world_body = poses[:, names.index(body)]
+    purified = purify_motion(T_world_body, T_world_part)
+    times = np.asarray(demo.times, dtype=np.float64)[frames]
+    removal = range(0, changepoint + 1)
+    placement = range(changepoint, n_seg)
+    removal_cps = find_critical_points(
+        part_t[removal], times[removal], eps_a, eps_v, min_step, merge_runs
+    )
+    placement_cps = find_critical_points(
+        part_t[placement], times[placement], eps_a, eps_v, min_step, merge_runs
+    )
+    critical = CriticalPoints(removal_cps, changepoint + placement_cps)
+    q0 = np.asarray(demo.human_qpos, dtype=np.float64)[segment.start_index]
+    return ProcessedSegment(
+        segment=segment,
+        times=frozen(times),
+        body=body,
+        body_distances=MappingProxyType(distances),
+        T_world_body=frozen(T_world_body),
+        T_world_part=frozen(T_world_part),
+        T_body_part=frozen(purified.T_body_part),
+        goal_T_body_part=frozen(purified.T_body_part[-1]),
+        joint_names=tuple(handle.human.joint_names),
+        q_neutral=frozen(_full_configuration(handle, demo.joint_names, q0)),
+        T_transfer=frozen(purified.T_transfer),
+        T_support=frozen(purified.T_support),
+        changepoint=int(changepoint),
+        changepoint_source=source,
+        removal=removal,
+        placement=placement,
+        critical_points=CriticalPoints(frozen(critical.removal), frozen(critical.placement)),
+    )
+
+
+def _check_segment(demo: Demonstration, segment: Segment) -> None:
+    if not 0 <= segment.start_index <= segment.end_index < demo.n_frames:
+        raise InvalidValueError(
+            f"segment frames {segment.start_index}..{segment.end_index} must lie within the "
+            f"demonstration's {demo.n_frames} frames"
+        )
+
+
+def _demo_qpos(demo: Demonstration) -> np.ndarray:
+    q = np.asarray(demo.human_qpos)
+    if q.ndim != 2 or q.shape[0] != demo.n_frames:
+        raise InvalidValueError(
+            f"demo.human_qpos must have shape ({demo.n_frames}, hd); got {q.shape}"
+        )
+    return q
+
+
+def _check_thresholds(eps_a: float, eps_v: float, min_step: float, margin: float) -> None:
+    real_scalar("eps_a", eps_a, "a finite real number >= 0 [rad]", minimum=0.0)
+    real_scalar("eps_v", eps_v, "a finite real number >= 0 [m/s]", minimum=0.0)
+    real_scalar("min_step", min_step, "a finite real number >= 0 [m]", minimum=0.0)
+    real_scalar("margin", margin, "a finite real number > 0 [m]", minimum=0.0, strict=True)
+
+
+def process_segment(
+    demo: Demonstration,
+    segment: Segment,
+    model: mujoco.MjModel | None = None,
+    handle: SceneHandle | None = None,
+    eps_a: float = EPS_A,
+    eps_v: float = EPS_V,
+    *,
+    min_step: float = MIN_STEP,
+    margin: float = GEOMETRIC_MARGIN,
+    merge_runs: bool = True,
+) -> ProcessedSegment:
+    """Processes one manipulation phase of a demonstration (see the module docstring).
+
+    Args:
+        demo: The demonstration.
+        segment: One of its phases (from :func:`doffsim.segment.segment_demonstration`).
+        model: A scene of the demonstration's subject (no PPE needed); built
+            with ``build_scene(demo.subject.anthropometry, demo.stance)`` when
+            omitted, together with ``handle``.
+        handle: The scene's handle.
+        eps_a: Direction-change threshold of the critical points [rad].
+        eps_v: Speed-change threshold of the critical points [m/s].
+        min_step: Steps at most this long count as rest [m].
+        margin: Geometric changepoint margin [m] (recorded demonstrations only).
+        merge_runs: Keep one critical point per run of consecutive critical
+            frames (see :func:`find_critical_points`); False gives the thesis'
+            per-frame test.
+
+    Returns:
+        The :class:`ProcessedSegment`.
+
+    Raises:
+        InvalidValueError: For bad thresholds, a segment outside the
+            demonstration, malformed poses or state channels, or only one of
+            ``model`` and ``handle``.
+        UnknownNameError: For a part or joint the demonstration or scene lacks.
+    """
+    _check_scene(model, handle)
+    _check_thresholds(eps_a, eps_v, min_step, margin)
+    if model is None:
+        model, handle = _build_scene(demo)
+    _check_segment(demo, segment)
+    q = _demo_qpos(demo)
+    poses = compute_body_poses(model, handle, demo.joint_names, q[segment.frames])
+    return _process(demo, segment, handle, poses, eps_a, eps_v, min_step, margin, merge_runs)
+
+
+def process_demonstration(
+    demo: Demonstration,
+    segments: Sequence[Segment] | None = None,
+    model: mujoco.MjModel | None = None,
+    handle: SceneHandle | None = None,
+    eps_a: float = EPS_A,
+    eps_v: float = EPS_V,
+    *,
+    min_duration: float = MIN_DURATION,
+    min_step: float = MIN_STEP,
+    margin: float = GEOMETRIC_MARGIN,
+    merge_runs: bool = True,
+) -> tuple[ProcessedSegment, ...]:
+    """Processes every manipulation phase of a demonstration.
+
+    The scene is built once (when not given) and the human's body poses are
+    computed once for the whole demonstration.
+
+    Args:
+        demo: The demonstration.
+        segments: Its phases; found with
+            ``segment_demonstration(demo, min_duration)`` when omitted.
+        model: See :func:`process_segment`.
+        handle: See :func:`process_segment`.
+        eps_a: Direction-change threshold [rad].
+        eps_v: Speed-change threshold [m/s].
+        min_duration: Shortest phase kept when segmenting [s].
+        min_step: Steps at most this long count as rest [m].
+        margin: Geometric changepoint margin [m].
+        merge_runs: See :func:`process_segment`.
+
+    Returns:
+        One :class:`ProcessedSegment` per phase, in order; ``()`` without phases.
+
+    Raises:
+        InvalidValueError, UnknownNameError: As :func:`process_segment` and
+            :func:`doffsim.segment.segment_demonstration`.
+    """
+    _check_scene(model, handle)
+    _check_thresholds(eps_a, eps_v, min_step, margin)
+    if segments is None:
+        segments = segment_demonstration(demo, min_duration)
+    if not segments:
+        return ()
+    if model is None:
+        model, handle = _build_scene(demo)
+    for segment in segments:
+        _check_segment(demo, segment)
+    poses = compute_body_poses(model, handle, demo.joint_names, _demo_qpos(demo))
+    return tuple(
+        _process(
+            demo,
+            segment,
+            handle,
+            BodyPoses(poses.names, poses.poses[segment.frames]),
+            eps_a,
+            eps_v,
+            min_step,
+            margin,
+            merge_runs,
+        )
+        for segment in segments
+    )

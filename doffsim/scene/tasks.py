@@ -1,0 +1,33 @@
+"""The robot's part in each item's removal, after the thesis' Table 7.1: tools and grasp sites.
+
+Suction for the face shield and goggles (one arm; doffsim uses the right),
+two parallel grippers for the apron, hood and coverall. The grasp sites are
+the items' (``PpeDesign.grasp_sites``); each site's z axis points into the
+part, the tool's approach direction. The person faces the robot, so the
+wearer's left side is on the robot's right: the right arm takes the
+``*_left`` site (the arms never cross).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from types import MappingProxyType
+
+#: Tool per robot arm, per item.
+TASK_TOOLS: Mapping[str, Mapping[str, str]] = MappingProxyType({
+    "goggles": MappingProxyType({"left": "gripper", "right": "suction"}),
+    "faceshield": MappingProxyType({"left": "gripper", "right": "suction"}),
+    "apron": MappingProxyType({"left": "gripper", "right": "gripper"}),
+    "hood": MappingProxyType({"left": "gripper", "right": "gripper"}),
+    "coverall": MappingProxyType({"left": "gripper", "right": "gripper"}),
+})
+
+#: The grasp site each robot arm holds, per item; the arms an item lists are
+#: the arms its assisted removal uses.
+ROBOT_GRASP_SITES: Mapping[str, Mapping[str, str]] = MappingProxyType({
+    "goggles": MappingProxyType({"right": "frame_front"}),
+    "faceshield": MappingProxyType({"right": "visor_lip"}),
+    "apron": MappingProxyType({"left": "neck_right", "right": "neck_left"}),
+    "hood": MappingProxyType({"left": "fringe_right", "right": "fringe_left"}),
+    "coverall": MappingProxyType({"left": "shoulder_right", "right": "shoulder_left"}),
+})

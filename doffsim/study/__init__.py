@@ -1,0 +1,1 @@
+"""The study: unassisted against robot-assisted doffing, for simulated subjects and items."""
