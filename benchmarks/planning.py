@@ -39,7 +39,7 @@ def main() -> None:
         lambda: generate_demonstration("goggles", subject_from_name("p50-female")))
     processed = process_demonstration(demo)[0]
     setup, results["transfer_build_s (stance search + IK)"] = _timed(
-        lambda: build_transfer(demo, processed))
+        lambda: build_transfer(processed))
     solution, results["transfer_solve_s (CEM 32 x 10)"] = _timed(
         lambda: solve_transfer(setup, population=32, iterations=10))
     plan = transfer_plan(solution)

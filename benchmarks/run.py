@@ -128,8 +128,9 @@ def ik_figures(put) -> None:
     import mink
 
     from doffsim.ik import arm as ik_module
-    from doffsim.ik.arm import JOINT_SPEEDS, ArmIK, _collision_pairs, clear_solve_cache
+    from doffsim.ik.arm import JOINT_SPEEDS, ArmIK, _collision_pairs
     from doffsim.ik.qp import solve_ik_velocity
+    from doffsim.pipelines.common import arm_home
     from doffsim.robot import names
 
     tools = {"left": "gripper", "right": "gripper"}
@@ -139,7 +140,7 @@ def ik_figures(put) -> None:
         mink.CollisionAvoidanceLimit(stock.model, _collision_pairs(stock.model),
                                      minimum_distance_from_collisions=0.01,
                                      collision_detection_distance=0.05)]
-    q0 = {arm: ik.home[ik._qpos[arm]] for arm in names.ARMS}
+    q0 = {arm: arm_home(ik, arm) for arm in names.ARMS}
     # A reachable target 1.7 rad of shoulder travel away: the joint speed
     # limit keeps every iteration of the budget busy (no convergence, no stall).
     q_far = q0["right"] + np.array([-1.2, 0.6, 0.0, -0.8, 0.0, 0.0, 0.0])
@@ -161,7 +162,7 @@ def ik_figures(put) -> None:
             ik_module.solve_ik_velocity = step
 
             def single(solver=solver) -> None:
-                clear_solve_cache()  # time the iterations, not the memo
+                solver.forget_solves()  # time the iterations, not the memo
                 result = solver.solve("right", far, max_iterations=iterations)
                 assert result.iterations == iterations and not result.converged
 
@@ -186,7 +187,7 @@ def _transfer_setup():
     from doffsim.process.processed import process_demonstration
 
     demo = generate_demonstration("goggles", subject_from_name(SUBJECT))
-    return build_transfer(demo, process_demonstration(demo)[0])
+    return build_transfer(process_demonstration(demo)[0])
 
 
 def optimizer_figures(put) -> None:
@@ -280,7 +281,6 @@ def plan_figures(put) -> None:
     from doffsim.demo.generate import generate_demonstration
     from doffsim.demo.scripts import SCRIPTS
     from doffsim.demo.subjects import subject_from_name
-    from doffsim.ik.arm import clear_solve_cache
     from doffsim.planner import PlannerSettings, default_workers, plan_demonstration
 
     workers = default_workers()
@@ -289,12 +289,11 @@ def plan_figures(put) -> None:
     first = next(iter(SCRIPTS))
     for task in SCRIPTS:
         demo = generate_demonstration(task, subject_from_name(SUBJECT))
-        clear_solve_cache()
+        # Each plan_demonstration makes its own RunContext: every run plans from cold.
         seconds[task] = _timed(lambda demo=demo: plan_demonstration(
             demo, PlannerSettings(workers=workers), show=lambda _: None))
         put(f"plan_seconds_{task}", seconds[task])
         if task == first:  # the variants one after the other, side by side
-            clear_solve_cache()
             serial = _timed(lambda demo=demo: plan_demonstration(
                 demo, PlannerSettings(nthread=THREADS), show=lambda _: None))
             put(f"plan_seconds_{task}_one_process", serial)

@@ -37,7 +37,7 @@ import numpy as np
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.types import Subject
 from doffsim.human.anthropometry import Anthropometry
-from doffsim.ik.arm import ArmIK, clear_solve_cache
+from doffsim.ik.arm import ArmIK
 from doffsim.ik.reachability import DEFAULT_SETTINGS, build_reachability_map, robot_kinematics
 from doffsim.ik.stance_grid import default_grid
 from doffsim.ik.stance_search import FEASIBLE, search_stances, search_stances_brute_force
@@ -64,15 +64,15 @@ def compare(name: str, targets, grid, tools, reach_map, ik, plot_dir: Path | Non
     runs = []
     fast = None
     for _ in range(2):
-        clear_solve_cache()  # every run solves from cold
+        ik.forget_solves()  # every run solves from cold
         start = time.perf_counter()
         fast = search_stances(targets, grid, tools, reach_map, ik=ik)
         runs.append(time.perf_counter() - start)
-    clear_solve_cache()
+    ik.forget_solves()
     start = time.perf_counter()
     slow = search_stances_brute_force(targets, grid, tools, ik=ik)
     brute = time.perf_counter() - start
-    clear_solve_cache()
+    ik.forget_solves()
     start = time.perf_counter()
     again = search_stances(targets, grid, tools, reach_map, ik=ik)
     runs.append(time.perf_counter() - start)

@@ -19,6 +19,7 @@ if (
 ):
     _os.environ["MUJOCO_GL"] = "egl"
 
+from doffsim.context import RunContext
 from doffsim.demo import (
     Demonstration,
     Subject,
@@ -40,7 +41,9 @@ from doffsim.ergonomics import (
     smoothed_reba_cost,
 )
 from doffsim.errors import DoffsimError, InvalidValueError, ModelError, UnknownNameError
-from doffsim.execute.execution import execute_plan
+from doffsim.evaluate import choose, choose_plan, evaluated, score_execution, score_motion
+from doffsim.execute.execution import Execution, execute_plan
+from doffsim.execute.safety import SafetyReport
 from doffsim.human import Anthropometry, build_human, build_human_spec
 from doffsim.metrics import (
     candidate_score,
@@ -58,15 +61,18 @@ from doffsim.metrics import (
     robot_manipulability_sum,
     turning_angles,
 )
-from doffsim.plan.io import load_plan, save_plan
-from doffsim.plan.plan import Plan
-from doffsim.planner import PlannerSettings, plan_demonstration
+from doffsim.pipelines.support import build_support, solve_support, support_plan
+from doffsim.pipelines.transfer import build_transfer, solve_transfer, transfer_plan
+from doffsim.plan import ExecutionChecks, Plan, Scores, load_plan, save_plan
+from doffsim.planner import PlannerSettings, plan_demonstration, plan_segment
 from doffsim.ppe import PPE_ITEMS
 from doffsim.ppe.state import ppe_state
-from doffsim.process.processed import process_demonstration
-from doffsim.scene.build import Scene, SceneHandle, Stance, build_scene, build_scene_spec
+from doffsim.process import ProcessedSegment, RobotHold, process_demonstration
+from doffsim.scene.build import Scene, build_scene, build_scene_spec
+from doffsim.scene.handle import SceneHandle
 from doffsim.segment import segment_demonstration
-from doffsim.study.study import StudyConfig, run_study
+from doffsim.stance import Stance
+from doffsim.study import StudyConfig, StudyRow, run_study
 from doffsim.viz.render import render_image
 from doffsim.viz.video import demonstration_clip, execution_clip, write_side_by_side
 
@@ -77,20 +83,28 @@ __all__ = [
     "Anthropometry",
     "Demonstration",
     "DoffsimError",
+    "Execution",
+    "ExecutionChecks",
     "InvalidValueError",
     "ModelError",
     "Plan",
     "PlannerSettings",
     "PostureExtractor",
+    "ProcessedSegment",
     "RebaCostField",
     "RebaPosture",
     "RebaResult",
+    "RobotHold",
     "RulaPosture",
     "RulaResult",
+    "RunContext",
+    "SafetyReport",
     "Scene",
     "SceneHandle",
+    "Scores",
     "Stance",
     "StudyConfig",
+    "StudyRow",
     "Subject",
     "UnknownNameError",
     "__version__",
@@ -98,11 +112,16 @@ __all__ = [
     "build_human_spec",
     "build_scene",
     "build_scene_spec",
+    "build_support",
+    "build_transfer",
     "candidate_score",
+    "choose",
+    "choose_plan",
     "closure_residual",
     "demonstration_clip",
     "effort_from_trajectory",
     "effort_score",
+    "evaluated",
     "execute_plan",
     "execution_clip",
     "face_hand_distances",
@@ -115,6 +134,7 @@ __all__ = [
     "manipulability",
     "manipulability_sum",
     "plan_demonstration",
+    "plan_segment",
     "pose_deviation",
     "posture_from_qpos",
     "ppe_state",
@@ -127,9 +147,15 @@ __all__ = [
     "run_study",
     "save_demonstration",
     "save_plan",
+    "score_execution",
+    "score_motion",
     "segment_demonstration",
     "simulated_subjects",
     "smoothed_reba_cost",
+    "solve_support",
+    "solve_transfer",
+    "support_plan",
+    "transfer_plan",
     "turning_angles",
     "write_side_by_side",
 ]

@@ -7,13 +7,44 @@ no traceback reaches the user for errors doffsim anticipates.
 from __future__ import annotations
 
 import argparse
+import datetime
+import os
+import subprocess
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import mujoco
 import numpy as np
+from tqdm import tqdm
 
+from doffsim.demo.generate import generate_demonstration
+from doffsim.demo.io import load_demonstration, save_demonstration
+from doffsim.demo.subjects import subject_from_name
 from doffsim.errors import DoffsimError, InvalidValueError
+from doffsim.evaluate import candidate_table, evaluated
+from doffsim.execute.execution import execute_plan
+from doffsim.plan.io import load_plan, save_plan
+from doffsim.plan.scores import checks_to_numbers
+from doffsim.planner import (
+    PlannerSettings,
+    default_workers,
+    plan_demonstration,
+    segment_paths,
+    summary,
+)
+from doffsim.ppe import PPE_ITEMS
+from doffsim.ppe.state import ON_BODY, ppe_state
+from doffsim.robot.meshes import convert_baxter_meshes
+from doffsim.scene.build import build_scene
+from doffsim.scene.names import BIN_PREFIX, HUMAN_PREFIX, PPE_PREFIX
+from doffsim.scene.simulate import step_checked
+from doffsim.segment import segment_demonstration
+from doffsim.study import StudyConfig, read_scores, run_study
+from doffsim.study.report import summary_lines
+from doffsim.viz.plots import plot_cost_history, plot_stance_grid
+from doffsim.viz.record import record_scene
+from doffsim.viz.render import render_image, save_png
 
 
 class _Parser(argparse.ArgumentParser):
@@ -33,10 +64,6 @@ def _tools(text: str) -> dict[str, str]:
 
 
 def _cmd_scene(args: argparse.Namespace) -> int:
-    from doffsim.scene.build import build_scene
-    from doffsim.scene.simulate import step_checked
-    from doffsim.viz.render import render_image, save_png
-
     model, handle = build_scene(
         args.subject,
         args.stance,
@@ -51,8 +78,6 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     subject = handle.subject
     worn = ""
     if handle.ppe_item is not None:
-        from doffsim.ppe.state import ppe_state
-
         state = ppe_state(model, data, handle)
         worn = (
             f"; {state.item} on {', '.join(sorted(state.touching)) or 'nothing'}, "
@@ -77,7 +102,7 @@ def _cmd_scene(args: argparse.Namespace) -> int:
                 robot = [
                     b
                     for b in range(model.nbody)
-                    if not model.body(b).name.startswith(("human/", "ppe/", "bin/"))
+                    if not model.body(b).name.startswith((HUMAN_PREFIX, PPE_PREFIX, BIN_PREFIX))
                 ]
                 ghost = np.flatnonzero(np.isin(model.geom_bodyid, robot[1:]))
         image = render_image(
@@ -96,17 +121,11 @@ def _cmd_scene(args: argparse.Namespace) -> int:
 
 def _subject(text: str, seed: int):
     """A subject from ``--subject``: ``3`` or ``s03`` (simulated population), ``p50-female``."""
-    from doffsim.demo.subjects import subject_from_name
-
     text = str(text).strip()
     return subject_from_name(f"s{int(text):02d}" if text.isdigit() else text, seed)
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from doffsim.demo.generate import generate_demonstration
-    from doffsim.demo.io import save_demonstration
-    from doffsim.segment import segment_demonstration
-
     subject = _subject(args.subject, args.seed)
     demo = generate_demonstration(args.task, subject)
     path = save_demonstration(demo, args.out)
@@ -116,15 +135,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         f"{subject.anthropometry.stature:.3f} m), {demo.n_frames} frames over "
         f"{demo.duration:.2f} s, {len(demo.grasp_events)} grasp events, {len(phases)} "
         f"manipulation phase(s); item off the body at the end: "
-        f"{not bool(demo.ppe_state['on_body'][-1])}"
+        f"{not bool(demo.ppe_state[ON_BODY][-1])}"
     )
     print(f"wrote {path}")
     return 0
 
 
 def _settings(args: argparse.Namespace):
-    from doffsim.planner import PlannerSettings, default_workers
-
     variants = tuple(v.strip() for v in args.variants.split(",") if v.strip())
     workers = default_workers(variants) if args.workers is None else args.workers
     return PlannerSettings(variants=variants, population=args.population,
@@ -132,12 +149,6 @@ def _settings(args: argparse.Namespace):
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from doffsim.demo.io import load_demonstration
-    from doffsim.plan.io import save_plan
-    from doffsim.planner import plan_demonstration, segment_paths, summary
-
     demo = load_demonstration(args.demo)
     print(f"planning {demo.task} by {demo.subject.name} ({demo.n_frames} frames)", flush=True)
     results = plan_demonstration(demo, _settings(args), pick=args.pick)
@@ -154,8 +165,6 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _plot_segment(result, path) -> None:
-    from doffsim.viz.plots import plot_cost_history, plot_stance_grid
-
     for variant, setup in result.setups.items():
         search = getattr(setup, "stance_search", None)
         if search is not None:
@@ -168,23 +177,17 @@ def _plot_segment(result, path) -> None:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from doffsim.evaluate import candidate_table, evaluated
-    from doffsim.execute.execution import execute_plan
-    from doffsim.plan.io import load_plan
-
     plan = load_plan(args.plan)
     execution = execute_plan(plan)
     scored = evaluated(plan, execution)
     print(candidate_table([scored]))
-    checks = ", ".join(f"{k} {v:.4g}" for k, v in scored.checks.items())
+    checks = ", ".join(f"{k} {v:.4g}" for k, v in checks_to_numbers(scored.checks).items())
     print(f"checks: {checks}")
     unsafe = execution.safety.unsafe_regions
     print(f"safety: min head clearance {execution.safety.min_head_clearance:.3f} m, "
           f"tool speed near head {execution.safety.max_tool_speed_near_head:.3f} m/s, "
           f"unsafe regions: {', '.join(unsafe) or 'none'}")
     if args.rrd:
-        from doffsim.viz.record import record_scene
-
         markers = {}
         for grasper in sorted({e.grasper for e in plan.events}):
             events = [e for e in plan.events if e.grasper == grasper]
@@ -198,15 +201,6 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
-    import datetime
-    from pathlib import Path
-
-    from tqdm import tqdm
-
-    from doffsim.ppe import PPE_ITEMS
-    from doffsim.study.report import read_scores, summary_lines
-    from doffsim.study.study import StudyConfig, run_study
-
     tasks = tuple(t.strip() for t in args.tasks.split(",") if t.strip()) if args.tasks else (
         PPE_ITEMS)
     config = StudyConfig(subjects=args.subjects, tasks=tasks, seed=args.seed, eps_d=args.eps_d,
@@ -218,8 +212,6 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
     def progress(total: int, initial: int):
         return tqdm(total=total, initial=initial, unit="unit", desc="subjects x items")
-
-    import os
 
     jobs = args.jobs if args.jobs is not None else max(1, os.cpu_count() or 1)
     scores = run_study(config, out, jobs=jobs, resume=args.resume, progress=progress,
@@ -236,9 +228,6 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    import subprocess
-    from pathlib import Path
-
     for path in args.files:
         if not Path(path).is_file():
             raise InvalidValueError(f"{path} is not a file (a Rerun .rrd recording)")
@@ -246,8 +235,6 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_baxter_meshes(args: argparse.Namespace) -> int:
-    from doffsim.robot.meshes import convert_baxter_meshes
-
     manifest = convert_baxter_meshes(args.out)
     print(f"wrote {manifest}")
     return 0

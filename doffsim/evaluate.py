@@ -1,25 +1,31 @@
-"""Scoring executed plans and choosing among them (thesis eq. 5.19, issue: evaluation and choice).
+"""Scoring executed plans and choosing among them (thesis eq. 5.19, §7.0.2).
 
 Every candidate plan is executed in the full scene
 (:func:`doffsim.execute.execution.execute_plan`) and scored on what happened
-there: the person's effort E (REBA, and RULA reported beside it), the
-hands-to-face metric λ, the robot's manipulability sum MS, and
-S = E_REBA + λ + 1/MS. The lowest S wins, except that a plan whose contact
-forces exceed an ISO/TS 15066 limit is never chosen while a safe one exists.
-An operator may pick instead (``pick="ask"``).
+there (:func:`score_motion`): the person's effort E (REBA, and RULA
+reported beside it), the hands-to-face metric λ, the robot's
+manipulability sum MS, and S = E_REBA + λ + 1/MS. The same scoring serves
+an unassisted demonstration (no robot: no MS, no S).
+
+One rule chooses, for the planner and the study alike (:func:`choose`):
+among the feasible plans that took the item off safely, then the ones that
+took it off safely, then the safe ones, then all, the lowest rank (S for
+the planner, λ then S for the study). An operator may pick instead
+(:func:`choose_plan`, ``pick="ask"``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
+from typing import Protocol, TypeVar
 
+import mujoco
 import numpy as np
 
 from doffsim import geometry
 from doffsim.errors import InvalidValueError
 from doffsim.execute.execution import Execution
-from doffsim.execute.safety import SafetyReport
 from doffsim.metrics.effort import DEFAULT_EPS_E
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D
 from doffsim.metrics.scene_metrics import (
@@ -29,62 +35,64 @@ from doffsim.metrics.scene_metrics import (
 )
 from doffsim.metrics.score import candidate_score
 from doffsim.plan.plan import Plan
+from doffsim.plan.scores import ExecutionChecks, Scores
+from doffsim.scene.handle import SceneHandle
 
 PICKS = ("best", "ask")
 
 
-def score_execution(execution: Execution, eps_d: float = DEFAULT_EPS_D,
-                    eps_e: float = DEFAULT_EPS_E) -> dict[str, float]:
-    """E_REBA, E_RULA [score·s], λ [m·frame], MS, S and the duration [s] of an executed plan.
+def score_motion(model: mujoco.MjModel, handle: SceneHandle, times: np.ndarray,
+                 qpos: np.ndarray, eps_d: float = DEFAULT_EPS_D, eps_e: float = DEFAULT_EPS_E,
+                 arms: tuple[str, ...] = ()) -> Scores:
+    """λ (margin ε_d [m]), E_REBA and E_RULA (ε_e), the duration and, with ``arms``, MS and S.
 
-    λ and E are the person's, over the plan's frames; MS sums the manipulability
-    of the arms the plan uses over the same frames (eq. 6.14).
+    Args:
+        model: The scene the motion ran in.
+        handle: Its handle.
+        times: Frame times [s] (n,).
+        qpos: The scene's configurations (n, nq), or the person's joints (n, 28).
+        eps_d: Hands-to-face margin ε_d [m].
+        eps_e: Acceptable effort score ε_e.
+        arms: The robot arms whose manipulability MS sums (eq. 6.14), over
+            the same frames; none: a motion without the robot.
     """
-    model, handle = execution.model, execution.handle
-    times = execution.times[: execution.plan_frames]
-    qpos = execution.plan_qpos
     efforts = efforts_from_trajectory(model, handle, times, qpos, eps_e=eps_e)
     e_reba, e_rula = efforts["reba"], efforts["rula"]
     lam = hands_to_face_from_trajectory(model, handle, times, qpos, eps_d=eps_d)
-    arms = execution.plan.arms or ("right",)
-    ms = robot_manipulability_sum(model, handle, qpos, arms=arms)
-    scores = {
-        "E_reba": e_reba,
-        "E_rula": e_rula,
-        "lambda": lam,
-        "MS": ms,
-        "duration": float(times[-1] - times[0]),
-    }
-    score = candidate_score(e_reba, lam, ms)
-    if np.isfinite(score):  # a robot singular all along has no S (Plan.score reads inf)
-        scores["S"] = score
-    return scores
+    ms = score = None
+    if arms:
+        ms = robot_manipulability_sum(model, handle, qpos, arms=arms)
+        score = candidate_score(e_reba, lam, ms)
+        if not np.isfinite(score):  # a robot singular all along has no S
+            score = None
+    return Scores(hands_to_face=lam, effort_reba=e_reba, effort_rula=e_rula,
+                  duration=float(times[-1] - times[0]), manipulability=ms, score=score)
 
 
-def safety_summary(report: SafetyReport) -> dict[str, float]:
-    """A safety report flattened into named numbers (see :attr:`Plan.safety`)."""
-    out = {f"min_clearance:{r}": v for r, v in report.min_clearance.items()}
-    out.update({f"peak_force:{r}": v for r, v in report.peak_force.items()})
-    out["max_tool_speed_near_head"] = report.max_tool_speed_near_head
-    out["safe"] = 1.0 if report.safe else 0.0
-    return out
+def score_execution(execution: Execution, eps_d: float = DEFAULT_EPS_D,
+                    eps_e: float = DEFAULT_EPS_E) -> Scores:
+    """The scores of an executed plan, over the plan's frames (not the settling after).
+
+    λ and E are the person's; MS sums the manipulability of the arms the plan
+    uses (the right arm if it names none).
+    """
+    times = execution.times[: execution.plan_frames]
+    return score_motion(execution.model, execution.handle, times, execution.plan_qpos, eps_d,
+                        eps_e, arms=execution.plan.arms or ("right",))
 
 
-def execution_checks(execution: Execution) -> dict[str, float]:
+def execution_checks(execution: Execution) -> ExecutionChecks:
     """What the executed plan achieved: item off, penetration, closure, failures."""
-    checks = {
-        "off_body": 1.0 if execution.off_body else 0.0,
-        "robot_penetration": execution.robot_penetration,
-        "grasp_failures": float(len(execution.grasp_failures)),
-        "mujoco_warnings": float(sum(execution.warnings.values())),
-        "ties_released": float(len(execution.released_ties)),
-    }
-    plan = execution.plan
-    if len(plan.arms) == 2:
-        position, rotation = executed_closure(execution)
-        checks["closure_position"] = position
-        checks["closure_rotation"] = rotation
-    return checks
+    closure = executed_closure(execution) if len(execution.plan.arms) == 2 else (None, None)
+    return ExecutionChecks(
+        off_body=execution.off_body,
+        robot_penetration=execution.robot_penetration,
+        grasp_failures=len(execution.grasp_failures),
+        mujoco_warnings=sum(execution.warnings.values()),
+        ties_released=len(execution.released_ties),
+        closure_position=closure[0],
+        closure_rotation=closure[1],
+    )
 
 
 def executed_closure(execution: Execution) -> tuple[float, float]:
@@ -94,8 +102,6 @@ def executed_closure(execution: Execution) -> tuple[float, float]:
     if held is None:
         return 0.0, 0.0
     start, end = held
-    import mujoco
-
     data = mujoco.MjData(model)
     poses = []
     for q in execution.qpos[start : end + 1]:
@@ -128,12 +134,63 @@ def both_holding_frames(plan: Plan) -> tuple[int, int] | None:
 def evaluated(plan: Plan, execution: Execution, eps_d: float = DEFAULT_EPS_D,
               eps_e: float = DEFAULT_EPS_E) -> Plan:
     """The plan with its scores (margins ε_d [m], ε_e), safety report and checks."""
-    return dataclasses.replace(
-        plan,
-        scores=score_execution(execution, eps_d, eps_e),
-        safety=safety_summary(execution.safety),
-        checks=execution_checks(execution),
-    )
+    return dataclasses.replace(plan, scores=score_execution(execution, eps_d, eps_e),
+                               safety=execution.safety, checks=execution_checks(execution))
+
+
+class Candidate(Protocol):
+    """What :func:`choose` reads of a candidate (a :class:`Plan`, a study row)."""
+
+    @property
+    def feasible(self) -> bool:
+        """It passed its pipeline's checks before execution."""
+
+    @property
+    def safe(self) -> bool:
+        """No contact force over an ISO/TS 15066 limit in execution."""
+
+    @property
+    def off_body(self) -> bool:
+        """The execution took the item off the person."""
+
+
+C = TypeVar("C", bound=Candidate)
+
+
+def _took_off(c: Candidate) -> bool:
+    return bool(c.safe and c.off_body)
+
+
+#: The tiers of :func:`choose`, best first.
+TIERS: tuple[tuple[str, Callable[[Candidate], bool]], ...] = (
+    ("feasible, took the item off safely", lambda c: bool(c.feasible) and _took_off(c)),
+    ("took the item off safely", _took_off),
+    ("safe", lambda c: bool(c.safe)),
+    ("any", lambda c: True),
+)
+
+
+def choose(candidates: Sequence[C], rank: Callable[[C], object]) -> int:
+    """Index of the chosen candidate: the lowest ``rank`` in the first tier that has one.
+
+    The tiers (:data:`TIERS`): the feasible candidates that took the item
+    off safely; then those that took it off safely; then the safe ones;
+    then all. A candidate that failed its pipeline's checks (``feasible``
+    false: a closest-fit stance, the robot's links into each other, ...)
+    loses to one that passed them even where it scores better in
+    simulation: it is not a path to run on the robot. Ties of ``rank`` go
+    to the first.
+
+    Raises:
+        InvalidValueError: For no candidates.
+    """
+    if not candidates:
+        raise InvalidValueError("there are no candidates to choose from")
+    for _, keep in TIERS:
+        pool = [i for i, c in enumerate(candidates) if keep(c)]
+        if pool:
+            return min(pool, key=lambda i: (rank(candidates[i]), i))
+    raise AssertionError("unreachable: the last tier keeps every candidate")
 
 
 def choose_plan(
@@ -144,13 +201,8 @@ def choose_plan(
 ) -> int:
     """Index of the chosen plan.
 
-    ``"best"``: the lowest S among the feasible, safe plans that took the
-    item off (then among the safe ones that took it off, then among the safe
-    ones, then among all). ``"ask"``: lists every candidate with its scores
-    and asks the operator for an index. A plan that failed its pipeline's
-    checks (``Plan.feasible``: a closest-fit stance, the robot's links into
-    each other, ...) loses to one that passed them even where it scores
-    better in simulation: it is not a path to run on the robot.
+    ``"best"``: :func:`choose` by S (``Plan.score``). ``"ask"``: lists every
+    candidate with its scores and asks the operator for an index.
 
     Raises:
         InvalidValueError: For no plans, an unknown pick, or an invalid answer.
@@ -166,15 +218,7 @@ def choose_plan(
             raise InvalidValueError(
                 f"the answer must be a plan index 0-{len(plans) - 1}; got {answer!r}")
         return int(answer)
-    def took_off(p: Plan) -> bool:
-        return p.safe and p.checks.get("off_body", 0.0) > 0.5
-
-    for keep in (lambda p: p.feasible and took_off(p), took_off, lambda p: p.safe,
-                 lambda p: True):
-        pool = [i for i, p in enumerate(plans) if keep(p)]
-        if pool:
-            return min(pool, key=lambda i: (plans[i].score, i))
-    raise AssertionError("unreachable")
+    return choose(plans, rank=lambda p: p.score)
 
 
 def candidate_table(plans: Sequence[Plan]) -> str:
@@ -184,10 +228,15 @@ def candidate_table(plans: Sequence[Plan]) -> str:
     rows = [head, "-" * len(head)]
     for i, p in enumerate(plans):
         s = p.scores
+
+        def value(name: str, s: Scores | None = s) -> float:
+            v = None if s is None else getattr(s, name)
+            return np.nan if v is None else v
+
         rows.append(
-            f"{i:>2}  {p.variant:9} {s.get('S', np.inf):9.3f} {s.get('E_reba', np.nan):8.3f} "
-            f"{s.get('E_rula', np.nan):8.3f} {s.get('lambda', np.nan):8.3f} "
-            f"{s.get('MS', np.nan):8.3f} {p.duration:7.2f} "
-            f"{'yes' if p.checks.get('off_body', 0) > 0.5 else 'no':>4} "
+            f"{i:>2}  {p.variant:9} {p.score:9.3f} {value('effort_reba'):8.3f} "
+            f"{value('effort_rula'):8.3f} {value('hands_to_face'):8.3f} "
+            f"{value('manipulability'):8.3f} {p.duration:7.2f} "
+            f"{'yes' if p.off_body else 'no':>4} "
             f"{'yes' if p.safe else 'NO':>5} {'yes' if p.feasible else 'no':>8}")
     return "\n".join(rows)

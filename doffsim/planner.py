@@ -12,34 +12,27 @@ reason, never silently dropped.
 
 from __future__ import annotations
 
-import copyreg
 import multiprocessing
 import os
 from collections.abc import Callable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import MappingProxyType
 from typing import NamedTuple
 
+from doffsim.context import RunContext, context_or_new
 from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.evaluate import candidate_table, choose_plan, evaluated
 from doffsim.execute.execution import execute_plan
+from doffsim.ik.stance_grid import StanceGrid
 from doffsim.metrics.effort import DEFAULT_EPS_E
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D
+from doffsim.pipelines.support import build_support, solve_support, support_plan
+from doffsim.pipelines.transfer import build_transfer, solve_transfer, transfer_plan
 from doffsim.plan.plan import VARIANTS, Plan
-from doffsim.process.processed import process_demonstration
-from doffsim.scene.build import reuse_scenes
-
-
-def _mapping_proxy(items: dict) -> MappingProxyType:
-    return MappingProxyType(items)
-
-
-# Results hold read-only mappings, which pickle cannot take as they are: as a
-# copy of their items, they can travel back from the variants' processes.
-copyreg.pickle(MappingProxyType, lambda proxy: (_mapping_proxy, (dict(proxy),)))
+from doffsim.process.processed import ProcessedSegment, process_demonstration
+from doffsim.validation import FrozenMap
 
 
 @dataclass(frozen=True)
@@ -54,7 +47,7 @@ class PlannerSettings:
         seed: Seed of the optimisers (the only random choice).
         nthread: Rollout threads (None: all CPUs).
         time_budget: Wall-clock budget per optimisation [s], or None.
-        grid: Stance grid (``doffsim.ik.stance_search.StanceGrid``), None: the
+        grid: Stance grid (``doffsim.ik.stance_grid.StanceGrid``), None: the
             pipelines' default.
         style_noise: Execute candidates with the person's own tremor
             (``doffsim.execute.execution.execute_plan``).
@@ -73,7 +66,7 @@ class PlannerSettings:
     seed: int = 0
     nthread: int | None = None
     time_budget: float | None = None
-    grid: object = None
+    grid: StanceGrid | None = None
     style_noise: bool = False
     eps_d: float = DEFAULT_EPS_D
     eps_e: float = DEFAULT_EPS_E
@@ -107,9 +100,9 @@ class SegmentPlans:
     candidates: tuple[Plan, ...]
     executions: tuple
     chosen: int | None
-    failures: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
-    setups: Mapping[str, object] = field(default_factory=lambda: MappingProxyType({}))
-    solutions: Mapping[str, object] = field(default_factory=lambda: MappingProxyType({}))
+    failures: Mapping[str, str] = field(default_factory=lambda: FrozenMap({}))
+    setups: Mapping[str, object] = field(default_factory=lambda: FrozenMap({}))
+    solutions: Mapping[str, object] = field(default_factory=lambda: FrozenMap({}))
 
     @property
     def plan(self) -> Plan | None:
@@ -117,14 +110,19 @@ class SegmentPlans:
         return None if self.chosen is None else self.candidates[self.chosen]
 
 
-def _pipeline(variant: str):
-    if variant == "transfer":
-        from doffsim.pipelines import transfer
+class _Pipeline(NamedTuple):
+    """One variant's build, solve and plan (``doffsim.pipelines``)."""
 
-        return transfer.build_transfer, transfer.solve_transfer, transfer.transfer_plan
-    from doffsim.pipelines import support
+    build: Callable
+    solve: Callable
+    plan: Callable
 
-    return support.build_support, support.solve_support, support.support_plan
+
+_PIPELINES = {
+    "transfer": _Pipeline(build_transfer, solve_transfer, transfer_plan),
+    "support": _Pipeline(build_support, solve_support,
+                         lambda solution, segment, context: support_plan(solution, segment)),
+}
 
 
 def default_workers(variants: tuple[str, ...] = VARIANTS) -> int:
@@ -142,57 +140,77 @@ class _VariantResult(NamedTuple):
     failure: str | None = None
 
 
-@reuse_scenes()  # the variant's checks, execution and scoring build the same few scenes
-def _plan_variant(demo: Demonstration, processed, segment: int, settings: PlannerSettings,
-                  variant: str, nthread: int | None) -> _VariantResult:
-    """Builds, solves, executes and scores one variant of one segment."""
-    build, solve, to_plan = _pipeline(variant)
+def _plan_variant(processed: ProcessedSegment, segment: int, settings: PlannerSettings,
+                  variant: str, nthread: int | None,
+                  context: RunContext | None = None) -> _VariantResult:
+    """Builds, solves, executes and scores one variant of one segment.
+
+    ``context``: the run's, when the variant runs in the run's process;
+    None in a process of its own, which makes its own.
+    """
+    context = context_or_new(context)
+    pipeline = _PIPELINES[variant]
     setup = solution = None
     try:
-        setup = build(demo, processed, grid=settings.grid)
-        solution = solve(setup, seed=settings.seed, population=settings.population,
-                         iterations=settings.iterations, knots=settings.knots,
-                         nthread=nthread, time_budget=settings.time_budget)
-        plan = to_plan(solution, segment=segment)
-        execution = execute_plan(plan, style_noise=settings.style_noise)
+        setup = pipeline.build(processed, grid=settings.grid, context=context)
+        solution = pipeline.solve(setup, seed=settings.seed, population=settings.population,
+                                  iterations=settings.iterations, knots=settings.knots,
+                                  nthread=nthread, time_budget=settings.time_budget,
+                                  context=context)
+        plan = pipeline.plan(solution, segment=segment, context=context)
+        execution = execute_plan(plan, style_noise=settings.style_noise, context=context)
         candidate = evaluated(plan, execution, settings.eps_d, settings.eps_e)
     except DoffsimError as exc:
         return _VariantResult(setup, solution, failure=str(exc))
     return _VariantResult(setup, solution, candidate, execution)
 
 
-def _plan_variants(demo: Demonstration, processed, segment: int,
-                   settings: PlannerSettings) -> list[_VariantResult]:
+def _plan_variants(processed: ProcessedSegment, segment: int, settings: PlannerSettings,
+                   context: RunContext) -> list[_VariantResult]:
     """Every variant, in ``settings.variants`` order; side by side with ``settings.workers``."""
     variants = settings.variants
     workers = min(settings.workers, len(variants))
     if workers == 1:
-        return [_plan_variant(demo, processed, segment, settings, v, settings.nthread)
+        return [_plan_variant(processed, segment, settings, v, settings.nthread, context)
                 for v in variants]
     # Rollout threads shared out between the processes (the CPUs, by default).
     nthread = settings.nthread or max(1, (os.cpu_count() or 1) // workers)
     # The first variant runs here while the others run in fresh processes
-    # (spawned: a forked copy of a process running rollout threads can hang).
+    # (spawned: a forked copy of a process running rollout threads can hang),
+    # each with a context of its own.
     with ProcessPoolExecutor(workers - 1, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = [pool.submit(_plan_variant, demo, processed, segment, settings, v, nthread)
+        futures = [pool.submit(_plan_variant, processed, segment, settings, v, nthread)
                    for v in variants[1:]]
-        first = _plan_variant(demo, processed, segment, settings, variants[0], nthread)
+        first = _plan_variant(processed, segment, settings, variants[0], nthread, context)
         return [first, *(f.result() for f in futures)]
 
 
 def plan_segment(
-    demo: Demonstration,
-    processed,
+    processed: ProcessedSegment,
     segment: int,
     settings: PlannerSettings = PlannerSettings(),
     pick: str = "best",
     ask: Callable[[str], str] = input,
     show: Callable[[str], None] = print,
+    *,
+    context: RunContext | None = None,
 ) -> SegmentPlans:
-    """Plans, executes, scores and chooses the candidates of one processed segment."""
+    """Plans, executes, scores and chooses the candidates of one processed segment.
+
+    Args:
+        processed: The segment (``doffsim.process.process_demonstration(demo)[segment]``).
+        segment: Its index among the demonstration's segments.
+        settings: How hard the planner works.
+        pick: ``"best"`` or ``"ask"`` (:func:`doffsim.evaluate.choose_plan`).
+        ask: Reads the operator's answer (``pick="ask"``).
+        show: Shows the operator the candidates.
+        context: The run's caches (default a fresh one).
+    """
+    context = context_or_new(context)
     candidates, executions, failures, setups, solutions = [], [], {}, {}, {}
     for variant, result in zip(settings.variants,
-                               _plan_variants(demo, processed, segment, settings), strict=True):
+                               _plan_variants(processed, segment, settings, context),
+                               strict=True):
         if result.setup is not None:
             setups[variant] = result.setup
         if result.solution is not None:
@@ -204,8 +222,8 @@ def plan_segment(
             executions.append(result.execution)
     chosen = choose_plan(candidates, pick, ask=ask, show=show) if candidates else None
     return SegmentPlans(segment, tuple(candidates), tuple(executions), chosen,
-                        MappingProxyType(failures),
-                        MappingProxyType(setups), MappingProxyType(solutions))
+                        FrozenMap(failures),
+                        FrozenMap(setups), FrozenMap(solutions))
 
 
 def plan_demonstration(
@@ -214,16 +232,22 @@ def plan_demonstration(
     pick: str = "best",
     ask: Callable[[str], str] = input,
     show: Callable[[str], None] = print,
+    *,
+    context: RunContext | None = None,
 ) -> tuple[SegmentPlans, ...]:
     """Plans every manipulation segment of a demonstration (see the module docstring).
+
+    The run's scenes, IK and maps live in one :class:`~doffsim.context.RunContext`
+    (``context``, or one made here) that every stage gets.
 
     Raises:
         DoffsimError: If the demonstration has no manipulation segment.
     """
-    processed = process_demonstration(demo)
+    context = context_or_new(context)
+    processed = process_demonstration(demo, context=context)
     if not processed:
         raise DoffsimError(f"the {demo.task} demonstration has no manipulation segment to plan")
-    return tuple(plan_segment(demo, p, k, settings, pick, ask, show)
+    return tuple(plan_segment(p, k, settings, pick, ask, show, context=context)
                  for k, p in enumerate(processed))
 
 

@@ -41,8 +41,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from doffsim.demo.types import GRASP_ACTIONS, Demonstration, GraspEvent
+from doffsim.demo.types import Demonstration
 from doffsim.errors import InvalidValueError
+from doffsim.scene.grasp import GRASP_ACTIONS, GraspEvent
 from doffsim.validation import real_scalar
 
 #: Event times this close to a frame time count as on that frame [s]

@@ -70,3 +70,30 @@ def frozen(values: object, dtype: object = None) -> np.ndarray:
 def frozen64(values: object) -> np.ndarray:
     """A read-only float64 copy of ``values``."""
     return frozen(values, np.float64)
+
+
+class FrozenMap(dict):
+    """A read-only dict: results hand these out where a caller must not change them.
+
+    Unlike ``types.MappingProxyType`` it pickles, so results that hold one
+    travel between processes (the planner's variants run in their own).
+    Reads are a dict's; every way of writing raises ``TypeError``.
+    """
+
+    __slots__ = ()
+
+    def _read_only(self, *args: object, **kwargs: object) -> None:
+        raise TypeError(f"{type(self).__name__} is read-only")
+
+    __setitem__ = __delitem__ = __ior__ = _read_only
+    clear = pop = popitem = setdefault = update = _read_only
+
+    def __reduce__(self) -> tuple:
+        return (type(self), (dict(self),))
+
+    def copy(self) -> dict:
+        """A plain, writable dict of the same items."""
+        return dict(self)
+
+    def __repr__(self) -> str:
+        return f"FrozenMap({dict.__repr__(self)})"

@@ -18,7 +18,7 @@ import os
 from tqdm import tqdm
 
 from doffsim.study.report import read_scores, summary_lines
-from doffsim.study.study import StudyConfig, run_study
+from doffsim.study import StudyConfig, run_study
 
 #: The study: ten subjects, the five items of Table 7.1, the thesis' margins.
 CONFIG = StudyConfig(

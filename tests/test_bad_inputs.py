@@ -23,7 +23,7 @@ from doffsim.plan.plan import ROBOT_JOINTS, Plan
 from doffsim.planner import PlannerSettings, plan_demonstration, plan_segment
 from doffsim.ppe.state import ppe_state
 from doffsim.process.processed import process_demonstration
-from doffsim.study.study import StudyConfig, run_study
+from doffsim.study import StudyConfig, run_study
 
 
 @pytest.fixture(scope="module")
@@ -201,7 +201,7 @@ def test_an_unreachable_task_is_reported_not_crashed(demo):
     # Every stance of this grid faces away from the robot, 1.2 m out.
     grid = StanceGrid([1.2], [0.4], [0.0])
     processed = process_demonstration(demo)[0]
-    result = plan_segment(demo, processed, 0,
+    result = plan_segment(processed, 0,
                           PlannerSettings(variants=("transfer",), grid=grid, population=4,
                                           iterations=1))
     assert result.plan is None and not result.candidates

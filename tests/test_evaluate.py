@@ -1,13 +1,25 @@
 """Choosing among candidate plans: S decides, unsafe plans never win while a safe one exists."""
 
+import dataclasses
+import math
+
 import numpy as np
 import pytest
 
 from doffsim.demo.subjects import subject_from_name
 from doffsim.errors import InvalidValueError
-from doffsim.evaluate import candidate_table, choose_plan
+from doffsim.evaluate import TIERS, candidate_table, choose, choose_plan
+from doffsim.execute.safety import ISO_TS_15066_LIMITS, REGIONS, SafetyReport
 from doffsim.human.names import JOINTS
 from doffsim.plan.plan import ROBOT_JOINTS, Plan
+from doffsim.plan.scores import ExecutionChecks, Scores
+from doffsim.validation import FrozenMap
+
+
+def _safety(safe: bool) -> SafetyReport:
+    force = {r: 100.0 if r == "face" and not safe else 0.0 for r in REGIONS}  # [N]
+    return SafetyReport(FrozenMap(dict.fromkeys(REGIONS, 0.5)), FrozenMap(force),
+                        ISO_TS_15066_LIMITS, 0.0, () if safe else ("face",))
 
 
 def _plan(variant="transfer", S=1.0, safe=True, off=True, feasible=True):
@@ -16,8 +28,9 @@ def _plan(variant="transfer", S=1.0, safe=True, off=True, feasible=True):
                 stance=(0.9, 0.0, np.pi), tools={"left": "gripper", "right": "suction"},
                 segment=0, times=np.arange(n) * 0.02, human_qpos=np.zeros((n, len(JOINTS))),
                 robot_qpos=np.zeros((n, len(ROBOT_JOINTS))),
-                scores={"S": S, "E_reba": 0.0, "E_rula": 0.0, "lambda": 0.0, "MS": 1.0 / S},
-                safety={"safe": 1.0 if safe else 0.0}, checks={"off_body": 1.0 if off else 0.0},
+                scores=Scores(hands_to_face=0.0, effort_reba=0.0, effort_rula=0.0,
+                              duration=0.04, manipulability=1.0 / S, score=S),
+                safety=_safety(safe), checks=ExecutionChecks(off_body=off, robot_penetration=0.0),
                 feasible=feasible)
 
 
@@ -63,3 +76,23 @@ def test_bad_choices():
     with pytest.raises(InvalidValueError, match="best, ask"):
         choose_plan([_plan()], "random")
     assert "NO" in candidate_table([_plan(safe=False)])
+
+
+def test_one_rule_chooses_by_tiers_then_rank():
+    # The tiers: feasible and off safely, off safely, safe, any; the rank inside.
+    assert [name for name, _ in TIERS] == ["feasible, took the item off safely",
+                                         "took the item off safely", "safe", "any"]
+    plans = [_plan(S=1.0, safe=False, off=False), _plan("support", S=9.0, off=False)]
+    assert choose(plans, rank=lambda p: p.score) == 1  # the safe one, whatever its S
+    assert choose(plans[:1], rank=lambda p: p.score) == 0  # the last tier keeps every plan
+    tied = [_plan(S=2.0), _plan("support", S=2.0)]
+    assert choose(tied, rank=lambda p: p.score) == 0  # ties: the first
+    assert choose(tied, rank=lambda p: -tied.index(p)) == 1  # any rank the caller needs
+    with pytest.raises(InvalidValueError, match="no candidates"):
+        choose([], rank=lambda p: 0)
+
+
+def test_a_plan_before_execution_is_unscored_and_counts_as_safe_not_off():
+    plan = dataclasses.replace(_plan(), scores=None, safety=None, checks=None)
+    assert plan.score == math.inf and plan.safe and not plan.off_body
+    assert "inf" in candidate_table([plan])

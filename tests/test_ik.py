@@ -5,15 +5,15 @@ import numpy as np
 import pytest
 
 from doffsim.errors import DoffsimError
-from doffsim.ik import arm as ik_module  # the solve memo
+from doffsim.ik import arm as ik_module
 from doffsim.ik.arm import (
     IK_DT,
     JOINT_SPEEDS,
     PAIR_STILL_STEP,
     STALL_WINDOW,
     ArmIK,
+    SolveMemo,
     _collision_pairs,
-    clear_solve_cache,
 )
 from doffsim.ik.limits import JointBoxLimit, NearCollisionLimit
 from doffsim.ik.qp import IkSolveError, PostureTask, solve_ik_velocity
@@ -113,21 +113,34 @@ def test_the_direct_qp_step_without_limits_and_an_infeasible_one(ik):
 
 
 def test_a_repeated_solve_is_remembered_and_copied(ik):
-    clear_solve_cache()
+    ik.forget_solves()
     T = ik.tool_pose("right", _arm_q(ik, "right") + 0.2)
     first = ik.solve("right", T)
     assert first.converged
-    assert len(ik_module._SOLVES) == 1
+    assert len(ik.solves) == 1
     first.q[:] = 99.0  # the caller's copy; the memo keeps its own
-    second = ArmIK().solve("right", T)  # another instance with the same tools
-    assert len(ik_module._SOLVES) == 1
+    second = ik.solve("right", T)
+    assert len(ik.solves) == 1
     assert second.converged and not np.any(second.q == 99.0)
-    clear_solve_cache()
-    third = ik.solve("right", T)
+    other = ArmIK()  # another instance remembers nothing of this one's
+    assert len(other.solves) == 0
+    third = other.solve("right", T)
     np.testing.assert_array_equal(third.q, second.q)  # deterministic from cold
     # Another budget or start is another question.
     ik.solve("right", T, max_iterations=299)
-    assert len(ik_module._SOLVES) == 2
+    assert len(ik.solves) == 2
+    ik.forget_solves()
+    assert len(ik.solves) == 0
+
+
+def test_a_memo_forgets_the_least_recently_used_first():
+    memo = SolveMemo(capacity=2)
+    memo.put(("a",), 1)
+    memo.put(("b",), 2)
+    assert memo.get(("a",)) == 1  # a is now the most recent
+    memo.put(("c",), 3)
+    assert memo.get(("b",)) is None and memo.get(("a",)) == 1 and memo.get(("c",)) == 3
+    assert len(memo) == 2
 
 
 def test_a_remembered_solve_equals_a_fresh_one_for_targets_equal_to_1e_12(ik):
@@ -137,17 +150,17 @@ def test_a_remembered_solve_equals_a_fresh_one_for_targets_equal_to_1e_12(ik):
     nudged = T.copy()
     nudged[:3, 3] += 3e-14
     nudged[0, 0] -= 2e-14
-    clear_solve_cache()
+    ik.forget_solves()
     remembered = (ik.solve("right", T), ik.solve("right", nudged))
-    assert len(ik_module._SOLVES) == 1
-    clear_solve_cache()
+    assert len(ik.solves) == 1
+    ik.forget_solves()
     fresh = ik.solve("right", nudged)
     np.testing.assert_array_equal(fresh.q, remembered[1].q)
     np.testing.assert_array_equal(fresh.q, remembered[0].q)
 
 
 def test_an_unreachable_target_stops_once_it_stalls(ik):
-    clear_solve_cache()
+    ik.forget_solves()
     far = np.eye(4)
     far[:3, 3] = (3.0, -1.0, 2.0)  # 3 m away: the arm stretches toward it and stops
     result = ik.solve("right", far, max_iterations=2000)

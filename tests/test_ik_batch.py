@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from doffsim.ik.arm import IK_DAMPING, IK_DT, ArmIK, clear_solve_cache
+from doffsim.ik.arm import IK_DAMPING, IK_DT, ArmIK
 from doffsim.ik.batch import BatchArmIK, frame_errors
 from doffsim.ik.box_qp import BoxQpError, solve_box_qp
 from doffsim.ik.clearance import GeomSet, point_geom_distances
@@ -186,7 +186,7 @@ def test_collision_rows_are_the_limits(ik, batch):
             candidates.append(qq)
     candidates = np.array(candidates)
     R, p, axes, anchors = batch.frames(candidates)
-    limit = ik._limits[1]
+    limit = ik.collision_limit
     seen = 0
     every = batch.collision_rows(R, p, axes, anchors)
     for k in range(len(candidates)):
@@ -240,7 +240,7 @@ def test_chains_follow_armik(ik, arm):
     T[:3, :, 0, 3] += 0.6  # a few out of reach
     result = batch.track(T, 150, 50)
     solver = _Solver(ik, {}, 150, 50, 0)
-    clear_solve_cache()
+    ik.forget_solves()
     for k in range(m):
         chain = solver.chain(k, arm, T[k])
         assert result.failed[k] == chain.failed
@@ -249,17 +249,17 @@ def test_chains_follow_armik(ik, arm):
     assert result.iterations == solver.iterations and result.solves == solver.solves
     assert np.any(result.failed >= 0) and np.any(result.failed < 0)
     # Rounded targets, as ArmIK.solve rounds them: no answer depends on the last bits.
-    clear_solve_cache()
+    ik.forget_solves()
     again = batch.track(T + 1e-14, 150, 50)
     np.testing.assert_array_equal(again.failed, result.failed)
     # A chain's numbers do not depend on the chains beside it (bit for bit), so
     # the remembered first waypoints are the ones a fresh batch would give.
     for k in (0, 5):
-        clear_solve_cache()
+        ik.forget_solves()
         alone = batch.track(T[k:k + 1], 150, 50)
         np.testing.assert_array_equal(alone.q[0], result.q[k])
     # Remembered first waypoints (every one, the second time) give the same chains and counts.
-    clear_solve_cache()
+    ik.forget_solves()
     batch.track(T, 150, 50)
     remembered = batch.track(T, 150, 50)
     np.testing.assert_array_equal(remembered.q, result.q)

@@ -109,3 +109,99 @@ def test_pyproject_lists_every_package():
         if d.is_dir() and d.name != "__pycache__"
     }
     assert found == listed
+
+
+def _readme_layout() -> list[str]:
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    block = text.split("<!-- layout -->", 1)[1].split("```", 2)[1]
+    return [line.split()[0] for line in block.splitlines() if line.strip()]
+
+
+def test_readme_layout_is_the_tree():
+    """The README's layout lists every top-level module and package of doffsim, and only those."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    listed = _readme_layout()
+    assert len(listed) == len(set(listed))
+    tree = {f"doffsim/{p.name}" for p in (root / "doffsim").glob("*.py") if p.name != "__init__.py"}
+    tree |= {f"doffsim/{p.parent.name}/" for p in (root / "doffsim").glob("*/__init__.py")}
+    assert {p for p in listed if p.startswith("doffsim/")} == tree
+    for path in listed:
+        assert (root / path).exists(), path
+
+
+def test_the_top_level_is_the_data_flow_and_a_few_foundations():
+    # The stages of the data flow, each a module or package at the top.
+    stages = ("demo/", "segment.py", "process/", "stance.py", "ik/", "pipelines/", "execute/",
+              "evaluate.py", "planner.py", "study/")
+    listed = _readme_layout()
+    positions = [listed.index(f"doffsim/{s}") for s in stages]
+    assert positions == sorted(positions) == list(range(len(stages)))  # first, in flow order
+
+
+def _runtime_imports(path) -> set[str]:
+    """The doffsim modules a file imports when it runs (not those under TYPE_CHECKING)."""
+    import ast
+
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    skipped = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If)
+               and getattr(node.test, "id", "") == "TYPE_CHECKING" for n in ast.walk(node)}
+    out = set()
+    for node in ast.walk(tree):
+        if id(node) in skipped:
+            continue
+        if isinstance(node, ast.ImportFrom) and node.module:
+            out.add(node.module)
+            out.update(f"{node.module}.{a.name}" for a in node.names)
+        elif isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+    return {m for m in out if m.startswith("doffsim")}
+
+
+def test_the_pipelines_take_the_processed_segment_and_nothing_older():
+    """No pipeline module reads the raw demonstration or the human model; siblings apart."""
+    from pathlib import Path
+
+    folder = Path(__file__).resolve().parent.parent / "doffsim" / "pipelines"
+    for path in folder.glob("*.py"):
+        imports = _runtime_imports(path)
+        raw = {m for m in imports if m.startswith(("doffsim.demo", "doffsim.human"))}
+        assert not raw, (path.name, raw)
+    assert not {m for m in _runtime_imports(folder / "transfer.py")
+                if m.startswith("doffsim.pipelines.support")}
+    assert not {m for m in _runtime_imports(folder / "support.py")
+                if m.startswith("doffsim.pipelines.transfer")}
+
+
+def test_no_module_keeps_caches_of_its_own():
+    """Compiled models, solves and maps live in a RunContext, not in module state."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent / "doffsim"
+    # Memoised readers of the tables shipped with doffsim (read-only data files).
+    tables = {root / "paths.py", root / "human" / "tables.py", root / "human" / "anthropometry.py"}
+    for path in root.rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        tree = ast.parse(text)
+        if path not in tables:
+            assert "functools.cache" not in text and "lru_cache" not in text, path
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Global):
+                raise AssertionError(f"{path}: global {node.names}")
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = [a.name for a in node.names]
+                assert "copyreg" not in names and getattr(node, "module", "") != "copyreg", path
+        for node in tree.body:  # module-level mutable containers
+            if isinstance(node, (ast.Assign, ast.AnnAssign)):
+                value = node.value
+                if isinstance(value, (ast.Dict, ast.List, ast.Set)) or (
+                        isinstance(value, ast.Call) and getattr(value.func, "id", "") in (
+                            "dict", "OrderedDict", "list", "set")):
+                    target = node.targets[0] if isinstance(node, ast.Assign) else node.target
+                    name = getattr(target, "id", "")
+                    # Constant tables are UPPER_CASE and never written to.
+                    assert name == "__all__" or name.lstrip("_").isupper(), (path, name)

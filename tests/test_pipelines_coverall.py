@@ -30,11 +30,12 @@ def test_ties_opened_before_reads_the_state_channels(coverall):
     start = processed.segment.start_index
     assert ties_opened_before(demo.ppe_state, start) == ZIPPER  # unzipped before the lapel is taken
     assert set(ties_opened_before(demo.ppe_state, demo.n_frames - 1)) >= {*ZIPPER, "sleeve_left"}
+    assert processed.opened_ties == ZIPPER  # what the pipelines read
 
 
 @pytest.fixture(scope="module")
 def setup(coverall):
-    return build_transfer(*coverall)
+    return build_transfer(coverall[1])
 
 
 def test_the_transfer_carries_the_root_and_the_opened_zipper(setup):

@@ -29,7 +29,7 @@ from doffsim.pipelines.departure import (
 from doffsim.pipelines.support import build_support
 from doffsim.process.processed import process_demonstration
 from doffsim.scene.build import build_scene
-from doffsim.scene.handle import PPE_PREFIX
+from doffsim.scene.names import PPE_PREFIX
 from doffsim.scene.tasks import TASK_TOOLS
 
 #: A small grid around the stances the planner's search picks.
@@ -39,7 +39,7 @@ GRID = StanceGrid([0.9, 1.0], [0.0, 0.15], [math.pi])
 @pytest.fixture(scope="module")
 def setup():
     demo = generate_demonstration("hood", subject_from_name("p50-female"))
-    return build_support(demo, process_demonstration(demo)[0], grid=GRID)
+    return build_support(process_demonstration(demo)[0], grid=GRID)
 
 
 def test_the_carried_cape_keeps_clear_of_the_person_who_moved_out(setup):
@@ -47,7 +47,7 @@ def test_the_carried_cape_keeps_clear_of_the_person_who_moved_out(setup):
     # The full scene at the stance: the cape as worn (where the robot takes
     # it), the person in the last posture of their motion out of it.
     tools = dict(TASK_TOOLS["hood"])
-    model, handle = build_scene(setup.demo.subject.anthropometry, setup.stance, ppe="hood",
+    model, handle = build_scene(setup.subject.anthropometry, setup.stance, ppe="hood",
                                 tools=tools)
     data = mujoco.MjData(model)
     handle.reset(model, data)

@@ -10,6 +10,7 @@ import pytest
 from doffsim import geometry
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
+from doffsim.ergonomics.cost_field import reba_field_angles
 from doffsim.ergonomics.posture import PostureExtractor
 from doffsim.errors import DoffsimError
 from doffsim.evaluate import evaluated
@@ -17,14 +18,17 @@ from doffsim.execute.execution import execute_plan
 from doffsim.human import names as human_names
 from doffsim.human.model import build_human
 from doffsim.ik.arm import ArmIK
+from doffsim.ik.human_body import OFFSET_NAMES, PERSON_JOINT_SPEEDS
 from doffsim.ik.reachability import ReachabilitySettings, build_reachability_map
 from doffsim.ik.stance_grid import StanceGrid
 from doffsim.pipelines import support
 from doffsim.pipelines.approach import TOOL_PERSON_GAP, PathCheck, grasp_touch_frames
-from doffsim.pipelines.transfer import BIN_DROP, GRASP_GAP
+from doffsim.pipelines.common import BIN_DROP, GRASP_GAP
+from doffsim.pipelines.support_cost import WEIGHTS
+from doffsim.pipelines.support_robot import RobotPlan, least_intruding
 from doffsim.process.processed import process_demonstration
 from doffsim.scene.build import build_scene
-from doffsim.scene.handle import HUMAN_PREFIX
+from doffsim.scene.names import HUMAN_PREFIX
 from doffsim.scene.tasks import TASK_TOOLS
 from doffsim.stance import Stance
 
@@ -49,7 +53,7 @@ def reach_map():
 def built(request, reach_map):
     demo = generate_demonstration(request.param, subject_from_name(SUBJECT))
     processed = process_demonstration(demo)[0]
-    setup = support.build_support(demo, processed, grid=GRID, reach_map=reach_map)
+    setup = support.build_support(processed, grid=GRID, reach_map=reach_map)
     return demo, processed, setup
 
 
@@ -71,7 +75,7 @@ def test_build_is_inspectable_without_solving(built):
     assert setup.feasible and setup.path_intrusion == 0.0
     assert setup.stances_tried[-1] == setup.stance
     assert setup.q_nominal.shape == (n, len(human_names.JOINTS))
-    assert setup.offset_map.shape == (n, len(human_names.JOINTS), len(support.OFFSET_NAMES))
+    assert setup.offset_map.shape == (n, len(human_names.JOINTS), len(OFFSET_NAMES))
     assert setup.T_world_body_target.shape == (n, 4, 4)
     assert setup.fixed[0] == 0 and setup.fixed[-1] == n - 1
     assert 0 < setup.changepoint <= n - 1
@@ -79,7 +83,7 @@ def test_build_is_inspectable_without_solving(built):
     assert not setup.q_nominal.flags.writeable
     # The person's motion stays within a person's joint speeds.
     speed = np.abs(np.diff(setup.q_nominal, axis=0)) / np.diff(setup.times)[:, None]
-    assert (speed <= support.PERSON_JOINT_SPEEDS * (1 + 1e-6)).all()
+    assert (speed <= PERSON_JOINT_SPEEDS * (1 + 1e-6)).all()
     # The nominal follows the support motion (the neck's range limits the goggles' roll).
     assert setup.ik_error < 0.03 and setup.ik_rotation_error < 0.25
     # The target starts where the head is and moves it out of the held item.
@@ -106,7 +110,7 @@ def test_build_is_inspectable_without_solving(built):
 
 def test_offset_map_keeps_the_feet_in_place(built):
     setup = built[2]
-    model = build_human(setup.demo.subject.anthropometry)
+    model = build_human(setup.subject.anthropometry)
     data = mujoco.MjData(model)
     i = setup.times.size // 2
     feet = [model.body(f"{side}_foot").id for side in human_names.SIDES]
@@ -118,8 +122,8 @@ def test_offset_map_keeps_the_feet_in_place(built):
 
     q = setup.q_nominal[i]
     base = foot_positions(q)
-    for k, name in enumerate(support.OFFSET_NAMES[:2]):  # hips and knees, 0.02 rad
-        delta = np.zeros(len(support.OFFSET_NAMES))
+    for k, name in enumerate(OFFSET_NAMES[:2]):  # hips and knees, 0.02 rad
+        delta = np.zeros(len(OFFSET_NAMES))
         delta[k] = 0.02
         compensated = foot_positions(q + setup.offset_map[i] @ delta)
         direct = q.copy()
@@ -149,7 +153,7 @@ def test_reba_angles_match_the_posture_extractor(built):
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = data.xmat[body].reshape(3, 3), data.xpos[body]
             poses[name] = T
-        ours = support.reba_field_angles(poses)
+        ours = reba_field_angles(poses)
         for side in human_names.SIDES:
             arm = angles.arm(side)
             expected = [angles.trunk_flexion, angles.neck_flexion, arm.upper_arm_flexion,
@@ -163,7 +167,7 @@ def test_the_optimiser_lowers_the_cost_from_the_nominal(solved):
     history = [r.best_cost for r in solution.result.history]
     assert solution.costs["total"] < solution.costs["nominal_total"]
     assert history == sorted(history, reverse=True)
-    assert set(support.WEIGHTS) <= set(solution.costs)
+    assert set(WEIGHTS) <= set(solution.costs)
     assert all(np.isfinite(v) for v in solution.costs.values())
     # The offsets vanish at the critical points: the person starts in the
     # neutral posture and ends where the nominal ends.
@@ -197,15 +201,15 @@ def test_the_plan_holds_the_item_while_the_person_moves(solved):
 
 def test_replaying_the_plan_removes_the_item(solved):
     plan, execution, scored = solved[1], solved[2], solved[3]
-    assert scored.checks["off_body"] == 1.0 and execution.off_body
+    assert scored.checks.off_body and execution.off_body
     assert not execution.final.touching
-    assert scored.checks["robot_penetration"] < 0.01
-    assert scored.checks["grasp_failures"] == 0
-    assert scored.checks["mujoco_warnings"] == 0
-    for name in ("E_reba", "E_rula", "lambda", "MS", "S"):
-        assert np.isfinite(scored.scores[name])
-    assert scored.scores["MS"] > 0
-    assert scored.scores["duration"] == pytest.approx(plan.duration)
+    assert scored.checks.robot_penetration < 0.01
+    assert scored.checks.grasp_failures == 0
+    assert scored.checks.mujoco_warnings == 0
+    for name in ("effort_reba", "effort_rula", "hands_to_face", "manipulability", "score"):
+        assert np.isfinite(getattr(scored.scores, name))
+    assert scored.scores.manipulability > 0
+    assert scored.scores.duration == pytest.approx(plan.duration)
 
 
 def test_same_seed_gives_the_same_plan(built, solved):
@@ -226,13 +230,13 @@ def test_a_given_stance_skips_the_search(built):
     demo, processed, _ = built
     if demo.task != "goggles":
         pytest.skip("one item is enough")
-    setup = support.build_support(demo, processed, stance=Stance(0.85, 0.05, math.pi))
+    setup = support.build_support(processed, stance=Stance(0.85, 0.05, math.pi))
     assert setup.stance == Stance(0.85, 0.05, math.pi)
     assert setup.stance_search is None and setup.stances_tried == (setup.stance,)
     assert setup.feasible
     # 5 cm closer, the robot's forearm sweeps through the person's arm on its
     # way to the grasp (the joint-space approach does not see the person).
-    close = support.build_support(demo, processed, stance=Stance(0.8, 0.0, math.pi))
+    close = support.build_support(processed, stance=Stance(0.8, 0.0, math.pi))
     assert close.path_intrusion > 0.01 and not close.feasible
 
 
@@ -241,9 +245,9 @@ def test_a_segment_without_a_removal_phase_has_no_support_motion(built):
     if demo.task != "goggles":
         pytest.skip("one item is enough")
     with pytest.raises(DoffsimError, match="changepoint"):
-        support.build_support(demo, dataclasses.replace(processed, changepoint_source="none"))
+        support.build_support(dataclasses.replace(processed, changepoint_source="none"))
     with pytest.raises(DoffsimError, match="three"):
-        support.build_support(demo, dataclasses.replace(processed, changepoint=1))
+        support.build_support(dataclasses.replace(processed, changepoint=1))
 
 
 def test_a_planning_model_measures_the_person_only(built):
@@ -260,7 +264,7 @@ def test_the_least_intruding_stance_counts_its_carry():
     # bound); stance 1 intruded 1 mm with its carry. Planning stance 0's
     # carry shows 30 mm: stance 1 is the least intruding, not stance 0.
     def plan(i, intrusion, carried):
-        return support._RobotPlan(Stance(0.8 + 0.1 * i, 0.0, math.pi), None, None, None, None,
+        return RobotPlan(Stance(0.8 + 0.1 * i, 0.0, math.pi), None, None, None, None,
                                   np.zeros((1, 14)) if carried else None, 0.0, 0.0, intrusion)
 
     replanned = []
@@ -270,12 +274,12 @@ def test_the_least_intruding_stance_counts_its_carry():
         return plan(0, 0.03, True)  # [m]
 
     tried = [plan(0, 1e-5, False), plan(1, 1e-3, True), plan(2, 0.02, False)]
-    best = support._least_intruding(tried, replan)
+    best = least_intruding(tried, replan)
     assert best.stance == Stance(0.9, 0.0, math.pi) and best.intrusion == 1e-3
     assert replanned == [Stance(0.8, 0.0, math.pi)]  # stance 2's bound (20 mm) was never lower
     # Where the replanned carry adds nothing, the first stance stays the least.
     tried = [plan(0, 1e-5, False), plan(1, 1e-3, True)]
-    again = support._least_intruding(tried, lambda r: r._replace(placement=np.zeros((1, 14))))
+    again = least_intruding(tried, lambda r: r._replace(placement=np.zeros((1, 14))))
     assert again.stance == Stance(0.8, 0.0, math.pi) and again.intrusion == 1e-5
 
 
@@ -286,7 +290,7 @@ def test_a_finger_may_pass_between_an_apron_and_the_body_at_the_grasp():
     subject = subject_from_name(SUBJECT)
     demo = generate_demonstration("apron", subject)
     stance = Stance(0.9, 0.0, math.pi)
-    setup = support.build_support(demo, process_demonstration(demo)[0], stance=stance)
+    setup = support.build_support(process_demonstration(demo)[0], stance=stance)
     assert setup.feasible and setup.path_intrusion == 0.0
     model, handle = build_scene(subject.anthropometry, stance, ppe="apron",
                                 tools=dict(TASK_TOOLS["apron"]))

@@ -16,9 +16,9 @@ from doffsim.execute.execution import execute_plan
 from doffsim.execute.safety import REGIONS
 from doffsim.ik.stance_grid import StanceGrid
 from doffsim.pipelines.approach import PathCheck
+from doffsim.pipelines.common import JOINT_SPEED_LIMITS
 from doffsim.pipelines.retime import TOOL_SPEED
 from doffsim.pipelines.transfer import (
-    JOINT_SPEED_LIMITS,
     build_transfer,
     solve_transfer,
     start_from,
@@ -39,7 +39,7 @@ SOLVE = dict(population=12, iterations=3, knots=6, nthread=2)
 def goggles():
     demo = generate_demonstration("goggles", subject_from_name("p50-female"))
     processed = process_demonstration(demo)[0]
-    setup = build_transfer(demo, processed, grid=GRID)
+    setup = build_transfer(processed, grid=GRID)
     solution = solve_transfer(setup, seed=0, **SOLVE)
     plan = transfer_plan(solution)
     execution = execute_plan(plan)
@@ -143,15 +143,17 @@ def test_a_path_check_of_the_robots_own_links_leaves_the_person_out():
 
 def test_executed_plan_is_scored_with_a_safety_report(goggles):
     _, _, plan, execution = goggles
+    assert plan.scores is None and plan.safety is None and plan.checks is None
+    assert plan.safe and not plan.off_body and plan.score == math.inf  # before execution
     scored = evaluated(plan, execution)
-    assert set(scored.scores) >= {"E_reba", "E_rula", "lambda", "MS", "S", "duration"}
-    assert scored.scores["MS"] > 0 and np.isfinite(scored.score)
+    assert scored.scores.manipulability > 0 and scored.score == scored.scores.score
+    assert scored.scores.duration == pytest.approx(plan.duration)
     # The person stands still with their hands down: no hand near the face.
-    assert scored.scores["lambda"] == 0.0
-    for region in REGIONS:
-        assert f"min_clearance:{region}" in scored.safety
-        assert f"peak_force:{region}" in scored.safety
-    assert scored.checks["off_body"] == 1.0
+    assert scored.scores.hands_to_face == 0.0
+    assert scored.safety is execution.safety
+    assert set(scored.safety.min_clearance) == set(scored.safety.peak_force) == set(REGIONS)
+    assert scored.checks.off_body and scored.off_body
+    assert scored.checks.closure_position is None  # one arm
 
 
 def test_robot_stays_slow_near_the_face(goggles):

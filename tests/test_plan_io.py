@@ -14,16 +14,24 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from doffsim.demo.subjects import subject_from_name
-from doffsim.demo.types import GraspEvent
 from doffsim.errors import DoffsimError, InvalidValueError
+from doffsim.execute.safety import ISO_TS_15066_LIMITS, REGIONS, SafetyReport
 from doffsim.human.names import JOINTS
 from doffsim.plan.io import SCHEMA, SCHEMA_VERSION, UNITS, load_plan, plan_header, save_plan
 from doffsim.plan.plan import ROBOT_JOINTS, Plan
+from doffsim.plan.scores import ExecutionChecks, Scores
+from doffsim.scene.grasp import GraspEvent
 from doffsim.stance import Stance
+from doffsim.validation import FrozenMap
 
 N = 5
 ARRAYS = ("times", "human_qpos", "robot_qpos", "history")
-MAPS = ("costs", "scores", "safety", "checks")
+TYPED = ("scores", "safety", "checks")
+#: A safety report as the monitor makes one (the face over its limit: unsafe).
+SAFETY = SafetyReport(
+    min_clearance=FrozenMap({r: 0.05 for r in REGIONS}),
+    peak_force=FrozenMap({r: 80.0 if r == "face" else 12.5 for r in REGIONS}),
+    limits=ISO_TS_15066_LIMITS, max_tool_speed_near_head=0.1, unsafe_regions=("face",))
 
 
 def _fields(**changes):
@@ -44,15 +52,12 @@ def _fields(**changes):
             GraspEvent(1.5, "robot/left", "strap_back", "band", "release"),
         ),
         costs={"effort": 1.25, "legibility": 0.1 + 0.2, "total": 3.5},
-        scores={"E_reba": 4.0, "E_rula": 3.0, "lambda": 0.7, "MS": 0.02, "S": 57.7},
+        scores=Scores(hands_to_face=0.7, effort_reba=4.0, effort_rula=3.0, duration=2.0,
+                      manipulability=0.02, score=57.7),
         feasible=False,
-        safety={
-            "min_clearance:head": 0.05,
-            "peak_force:head": 12.5,
-            "max_tool_speed_near_head": 0.1,
-            "safe": 1.0,
-        },
-        checks={"off_body": 1.0, "robot_penetration": 1e-4, "closure_rotation": 0.01},
+        safety=SAFETY,
+        checks=ExecutionChecks(off_body=True, robot_penetration=1e-4, grasp_failures=1,
+                               closure_position=0.002, closure_rotation=0.01),
         history=np.array([9.0, 5.0, 3.5]),
     )
     fields.update(changes)
@@ -71,8 +76,10 @@ def _assert_same(loaded, plan):
     for name in ("task", "variant", "subject", "stance", "segment", "events", "feasible",
                  "opened_ties"):
         assert getattr(loaded, name) == getattr(plan, name), name
-    for name in ("tools", *MAPS):
+    for name in ("tools", "costs"):
         assert dict(getattr(loaded, name)) == dict(getattr(plan, name)), name
+    for name in TYPED:
+        assert getattr(loaded, name) == getattr(plan, name), name
     assert isinstance(loaded.stance, Stance)
     assert all(isinstance(e, GraspEvent) for e in loaded.events)
 
@@ -160,6 +167,7 @@ def test_round_trip_minimal_plan(tmp_path):
     _assert_same(loaded, plan)
     assert loaded.history.shape == (0,) and not loaded.costs and loaded.feasible
     assert loaded.score == math.inf and loaded.safe
+    assert loaded.scores is None and loaded.safety is None and loaded.checks is None
 
 
 def test_save_replaces_atomically(tmp_path):
@@ -174,7 +182,8 @@ def test_save_replaces_atomically(tmp_path):
     ("changes", "match"),
     [
         ({"costs": {"total": math.inf}}, r"costs\['total'\]"),
-        ({"safety": {"safe": math.nan}}, r"safety\['safe'\]"),
+        ({"safety": {"safe": 1.0}}, "safety must be a SafetyReport or None"),
+        ({"scores": {"S": 1.0}}, "scores must be a Scores or None"),
         ({"task": "helmet"}, "PPE item 'helmet'.*goggles"),
         ({"events": [(0.5, "robot/middle", "s", "p", "grasp")]}, "grasper 'robot/middle'"),
         ({"events": [(0.5, "robot/left", "s", "p", "pinch")]}, "action 'pinch'.*release"),
@@ -265,6 +274,10 @@ HEADER_CASES = [
     ("costs.total", HUGE, "'costs.total' must be a finite number"),
     ("scores", [1.0], "'scores' must be an object"),
     ("safety.safe", True, "'safety.safe' must be an integer or a number; got True"),
+    ("safety.safe", 1.0, "'safety' holds safe = 1.0, but the peak forces say unsafe: face"),
+    ("safety.peak_force:chest", None, "lacks peak_force:chest"),
+    ("scores.lambda", None, "'scores' lacks lambda"),
+    ("checks.grasp_failures", 0.5, "'checks': grasp_failures must be a whole number"),
     ("checks", None, "'checks' is missing"),
     ("feasible", 1, "'feasible' must be true or false; got 1"),
     ("feasible", None, "'feasible' is missing"),

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
+from doffsim.context import RunContext
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
 from doffsim.errors import DoffsimError
-from doffsim.ik.arm import clear_solve_cache
 from doffsim.planner import PlannerSettings, default_workers, plan_segment
 from doffsim.process.processed import process_demonstration
 
@@ -20,16 +20,18 @@ def test_variants_in_two_processes_equal_one_process(demo):
     processed = process_demonstration(demo)[0]
     runs = {}
     for workers in (1, 2):
-        clear_solve_cache()  # neither run sees the other's remembered IK solves
         settings = PlannerSettings(population=4, iterations=1, nthread=1, workers=workers)
-        runs[workers] = plan_segment(demo, processed, 0, settings, show=lambda _: None)
+        # Each run its own context: neither sees the other's scenes or IK solves.
+        runs[workers] = plan_segment(processed, 0, settings, show=lambda _: None,
+                                     context=RunContext())
     one, two = runs[1], runs[2]
     assert one.candidates, "the face shield gives no plan at all: nothing compared"
     assert [c.variant for c in one.candidates] == [c.variant for c in two.candidates]
     assert dict(one.failures) == dict(two.failures) and one.chosen == two.chosen
     assert set(one.setups) == set(two.setups) and set(one.solutions) == set(two.solutions)
     for a, b in zip(one.candidates, two.candidates, strict=True):
-        assert dict(a.scores) == dict(b.scores)  # exact
+        assert a.scores == b.scores and a.checks == b.checks  # exact
+        assert a.safety == b.safety
         np.testing.assert_array_equal(a.robot_qpos, b.robot_qpos)
         np.testing.assert_array_equal(a.human_qpos, b.human_qpos)
     for a, b in zip(one.executions, two.executions, strict=True):

@@ -11,7 +11,7 @@ import pytest
 import doffsim.scene.build
 from doffsim.errors import InvalidValueError, UnknownNameError
 from doffsim.human.anthropometry import Anthropometry, parse_subject
-from doffsim.ppe import person_ties
+from doffsim.ppe import build_ppe, person_ties
 from doffsim.ppe.fitting import HumanSurface
 from doffsim.ppe.item import Mount, PpeDesign, Tie, box_inertia, new_item_spec, pose
 from doffsim.ppe.state import PpeStateReader
@@ -131,13 +131,13 @@ def test_a_tie_to_a_part_the_person_carries_ties_the_item_to_them(monkeypatch):
 
 def test_person_ties_are_those_to_human_bodies():
     subject = parse_subject("p50-male")
-    assert person_ties("apron", subject) == {"neck_loop", "waist_tie"}
+    assert person_ties(build_ppe("apron", subject)) == {"neck_loop", "waist_tie"}
     # The coverall's zipper joins its front halves, its sleeve seams the
     # sleeves to the shell: none fastens it to the person directly.
-    assert person_ties("coverall", subject) == frozenset()
-    assert person_ties("goggles", subject) == frozenset()
+    assert person_ties(build_ppe("coverall", subject)) == frozenset()
+    assert person_ties(build_ppe("goggles", subject)) == frozenset()
     with pytest.raises(InvalidValueError, match="Valid: apron"):
-        person_ties("gown", subject)
+        build_ppe("gown", subject)
 
 
 def test_mounted_part_rides_on_the_forearm(scene):

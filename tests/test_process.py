@@ -11,7 +11,8 @@ from mink.lie import SE3
 from scipy.spatial.transform import Rotation
 
 from doffsim import geometry
-from doffsim.demo.types import Demonstration, GraspEvent, Subject
+from doffsim.context import RunContext
+from doffsim.demo.types import Demonstration, Subject
 from doffsim.errors import InvalidValueError
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.names import BODIES, JOINTS
@@ -25,6 +26,7 @@ from doffsim.process.critical_points import EPS_A, EPS_V, MIN_STEP, find_critica
 from doffsim.process.processed import process_demonstration, process_segment, purify_motion
 from doffsim.process.target_body import choose_target_body, compute_body_poses, excluded_bodies
 from doffsim.scene.build import build_scene
+from doffsim.scene.grasp import GraspEvent
 from doffsim.segment import Segment
 from doffsim.stance import Stance
 
@@ -36,6 +38,11 @@ DT = 1.0 / 30.0
 @pytest.fixture(scope="module")
 def scene():
     return build_scene(SUBJECT.anthropometry, STANCE)
+
+
+@pytest.fixture(scope="module")
+def context():
+    return RunContext()
 
 
 def _pose(rotvec=(0.0, 0.0, 0.0), translation=(0.0, 0.0, 0.0)):
@@ -196,10 +203,10 @@ def test_body_poses_follow_the_demonstrated_joints_by_name(scene):
 # Target body part.
 
 
-def test_goggles_riding_the_head_target_the_head(scene, goggles_demo):
+def test_goggles_riding_the_head_target_the_head(scene, goggles_demo, context):
     demo, head = goggles_demo
     model, handle = scene
-    out = process_segment(demo, _whole(demo), model, handle)
+    out = process_segment(demo, _whole(demo), context)
     assert out.body == "head"
     assert out.changepoint == 30 and out.changepoint_source == "state"
     # Over the whole segment the torso would have won: the body is chosen over the attached frames.
@@ -234,8 +241,7 @@ def test_goggles_riding_the_head_target_the_head(scene, goggles_demo):
     np.testing.assert_allclose(out.times, demo.times)
 
 
-def test_a_part_carried_by_the_left_hand_never_targets_the_left_hand_or_forearm(scene):
-    model, handle = scene
+def test_a_part_carried_by_the_left_hand_never_targets_the_left_hand_or_forearm(scene, context):
     n = 40
     q = np.zeros((n, len(JOINTS)))
     s = np.linspace(0.0, 1.0, n)
@@ -244,13 +250,13 @@ def test_a_part_carried_by_the_left_hand_never_targets_the_left_hand_or_forearm(
     q[:, JOINTS.index("left_shoulder_abduction")] = 0.3 * s
     part = _fk(scene, q, "left_hand") @ _pose(translation=(0.0, 0.0, -0.06))
     demo = _demo(q, part)
-    human = process_segment(demo, _whole(demo, ("human/left",)), model, handle)
+    human = process_segment(demo, _whole(demo, ("human/left",)), context)
     assert human.body not in {"left_hand", "left_forearm"}
     assert {"left_hand", "left_forearm"}.isdisjoint(human.body_distances)
     # A robot grasper excludes nothing: the hand carrying the part is then nearest.
-    robot = process_segment(demo, _whole(demo, ("robot/left",)), model, handle)
+    robot = process_segment(demo, _whole(demo, ("robot/left",)), context)
     assert robot.body == "left_hand"
-    both = process_segment(demo, _whole(demo, ("human/left", "human/right")), model, handle)
+    both = process_segment(demo, _whole(demo, ("human/left", "human/right")), context)
     assert {"left_hand", "left_forearm", "right_hand", "right_forearm"}.isdisjoint(
         both.body_distances
     )
@@ -267,14 +273,13 @@ def test_excluded_bodies_and_ties():
         choose_target_body(part, ("left_hand",), bodies[:, :1], ("human/left",))
 
 
-def test_q_neutral_is_the_configuration_at_the_segment_start(scene, goggles_demo):
-    model, handle = scene
+def test_q_neutral_is_the_configuration_at_the_segment_start(goggles_demo, context):
     demo, _ = goggles_demo
     subset = ("neck_twist", "neck_flexion")  # lumbar_flexion missing: 0
     q = demo.human_qpos[:, [JOINTS.index(j) for j in subset]]
     small = _demo(q, demo.part_poses[:, 0], joint_names=subset)
     seg = Segment(12, 60, small.times[12], small.times[60], "goggles", ("human/right",), ())
-    out = process_segment(small, seg, model, handle)
+    out = process_segment(small, seg, context)
     expected = np.zeros(len(JOINTS))
     expected[JOINTS.index("neck_twist")] = q[12, 0]
     expected[JOINTS.index("neck_flexion")] = q[12, 1]
@@ -375,9 +380,8 @@ def test_geometric_changepoint():
         find_geometric_changepoint(d, margin=0.0)
 
 
-def test_without_state_channels_the_changepoint_is_geometric(scene):
+def test_without_state_channels_the_changepoint_is_geometric(scene, context):
     """The goggles ride the head for 30 frames, then leave radially at 12 mm per frame."""
-    model, handle = scene
     n = 60
     q = _head_motion(n, moving=30)
     head = _fk(scene, q, "head")
@@ -389,13 +393,13 @@ def test_without_state_channels_the_changepoint_is_geometric(scene):
         part[i, :3, 3] = part[29, :3, 3] + 0.012 * (i - 29) * away
     demo = _demo(q, part)
     assert pytest.approx(0.05) == GEOMETRIC_MARGIN
-    out = process_segment(demo, _whole(demo), model, handle)
+    out = process_segment(demo, _whole(demo), context)
     assert out.body == "head"
     assert out.changepoint == 34 and out.changepoint_source == "geometric"  # 5 × 12 mm > 5 cm
     assert out.removal == range(0, 35) and out.placement == range(34, 60)
     # No change at all: the last index.
     still = _demo(q, head @ T_HEAD_GOGGLES)
-    out = process_segment(still, _whole(still), model, handle)
+    out = process_segment(still, _whole(still), context)
     assert out.changepoint == n - 1 and out.changepoint_source == "none"
     assert out.placement == range(n - 1, n)
 
@@ -484,9 +488,8 @@ def test_critical_points_edge_cases_and_errors():
         find_critical_points(np.zeros((3, 3)), [0.0, 0.1, 0.2], eps_a=-1)
 
 
-def test_critical_points_of_each_phase(scene):
+def test_critical_points_of_each_phase(scene, context):
     """An L-shaped removal (corner at 15) then a straight placement after the changepoint 30."""
-    model, handle = scene
     n = 60
     q = np.zeros((n, len(JOINTS)))  # the body holds still
     head = _fk(scene, q, "head")
@@ -502,7 +505,7 @@ def test_critical_points_of_each_phase(scene):
     part = np.repeat((head[0] @ T_HEAD_GOGGLES)[None], n, axis=0)
     part[:, :3, 3] = path
     demo = _demo(q, part, {"on_body": np.arange(n) < 30})
-    out = process_segment(demo, _whole(demo), model, handle)
+    out = process_segment(demo, _whole(demo), context)
     assert out.changepoint == 30
     np.testing.assert_array_equal(out.critical_points.removal, [0, 15, 30])
     np.testing.assert_array_equal(out.critical_points.placement, [30, 59])
@@ -514,8 +517,7 @@ def test_critical_points_of_each_phase(scene):
 # Whole demonstrations.
 
 
-def test_process_demonstration_segments_and_processes_each_phase(scene, goggles_demo):
-    model, handle = scene
+def test_process_demonstration_segments_and_processes_each_phase(goggles_demo, context):
     demo, _ = goggles_demo
     events = (
         GraspEvent(demo.times[5], "human/right", "frame_front", "goggles", "grasp"),
@@ -524,33 +526,61 @@ def test_process_demonstration_segments_and_processes_each_phase(scene, goggles_
         GraspEvent(demo.times[100], "human/left", "frame_front", "goggles", "release"),
     )
     demo = Demonstration(**{**vars(demo), "grasp_events": events})
-    processed = process_demonstration(demo, model=model, handle=handle)
+    processed = process_demonstration(demo, context=context)
     assert [(p.segment.start_index, p.segment.end_index) for p in processed] == [(5, 50), (60, 100)]
     first, second = processed
     assert first.body == "head" and first.changepoint == 25  # frame 30 of the demonstration
     assert second.changepoint == 0  # already off the body
-    alone = process_segment(demo, second.segment, model, handle)
+    alone = process_segment(demo, second.segment, context)
     np.testing.assert_allclose(alone.T_transfer, second.T_transfer, atol=1e-12)
     assert alone.body == second.body
-    assert process_demonstration(demo, segments=(), model=model, handle=handle) == ()
+    assert process_demonstration(demo, segments=(), context=context) == ()
 
 
-def test_the_scene_is_built_when_not_given(scene, goggles_demo):
-    model, handle = scene
+def test_a_fresh_context_processes_as_a_shared_one(context, goggles_demo):
     demo, _ = goggles_demo
     seg = Segment(0, 40, 0.0, demo.times[40], "goggles", ("human/right",), ())
-    built = process_segment(demo, seg)
-    given_scene = process_segment(demo, seg, model, handle)
-    assert built.body == given_scene.body == "head"
-    np.testing.assert_allclose(built.T_world_body, given_scene.T_world_body, atol=1e-12)
-    with pytest.raises(InvalidValueError, match="both model and handle"):
-        process_segment(demo, seg, model=model)
+    fresh = process_segment(demo, seg)
+    shared = process_segment(demo, seg, context)
+    assert fresh.body == shared.body == "head"
+    np.testing.assert_array_equal(fresh.T_world_body, shared.T_world_body)
+    with pytest.raises(InvalidValueError, match="RunContext"):
+        process_segment(demo, seg, "a scene")
 
 
-def test_bad_segments_are_rejected(scene, goggles_demo):
-    model, handle = scene
+def test_the_segment_carries_what_the_pipelines_read(context, goggles_demo):
+    demo, head = goggles_demo
+    out = process_segment(demo, _whole(demo), context)
+    assert out.task == "goggles" and out.subject is demo.subject and out.demo_stance == STANCE
+    assert out.frame_period == pytest.approx(DT, abs=1e-12)
+    np.testing.assert_array_equal(out.q_rest, demo.full_qpos()[0])
+    np.testing.assert_allclose(out.T_world_body_rest, head[0], atol=1e-12)
+    assert out.opened_ties == ()
+    # The robot holds the goggles' frame by its front (Table 7.1): the part
+    # the demonstration records, its motion relative to the head.
+    hold = out.hold
+    assert hold.arms == ("right",) and dict(hold.sites) == {"right": "frame_front"}
+    assert hold.part == "goggles" and hold.tools["right"] == "suction"
+    np.testing.assert_array_equal(hold.T_world_part, demo.part_poses[:, 0])
+    np.testing.assert_allclose(hold.T_body_part, out.T_body_part, atol=1e-12)
+    np.testing.assert_array_equal(hold.T_world_part_start, demo.part_poses[0, 0])
+    assert not hold.T_world_part.flags.writeable
+    model, handle = context.scene(SUBJECT.anthropometry, STANCE, ppe="goggles")
+    site = handle.ppe_item.grasp_sites["frame_front"]
+    data = mujoco.MjData(model)
+    handle.reset(model, data)
+    site_pose = geometry.from_pos_mat(data.site_xpos[site], data.site_xmat[site])
+    np.testing.assert_allclose(hold.T_world_part_home @ hold.T_part_site["right"], site_pose,
+                               atol=1e-9)
+    # A demonstration that does not record the part the robot holds has no hold.
+    strap = Demonstration(**{**vars(demo), "part_names": ("strap",)})
+    assert process_segment(strap, Segment(0, 40, 0.0, demo.times[40], "strap",
+                                          ("human/right",), ()), context).hold is None
+
+
+def test_bad_segments_are_rejected(context, goggles_demo):
     demo, _ = goggles_demo
     with pytest.raises(InvalidValueError, match="within"):
-        process_segment(demo, Segment(0, 400, 0.0, 1.0, "goggles", (), ()), model, handle)
+        process_segment(demo, Segment(0, 400, 0.0, 1.0, "goggles", (), ()), context)
     with pytest.raises(KeyError, match="PPE part"):
-        process_segment(demo, Segment(0, 4, 0.0, 1.0, "visor", (), ()), model, handle)
+        process_segment(demo, Segment(0, 4, 0.0, 1.0, "visor", (), ()), context)

@@ -6,12 +6,15 @@ import mujoco
 import numpy as np
 import pytest
 
+from doffsim.context import SCENE_CAPACITY, RunContext, context_or_new
 from doffsim.errors import DoffsimError, InvalidValueError, UnknownNameError
 from doffsim.human import names as human_names
-from doffsim.human.anthropometry import Anthropometry
+from doffsim.human.anthropometry import Anthropometry, parse_subject
 from doffsim.robot import names as robot_names
-from doffsim.scene.build import HUMAN_PREFIX, Stance, build_scene, build_scene_spec
+from doffsim.scene.build import build_scene, build_scene_spec
+from doffsim.scene.names import HUMAN_PREFIX
 from doffsim.scene.simulate import step_checked, warning_counts
+from doffsim.stance import Stance
 
 SUBJECTS = [f"p{p}-{sex}" for sex in ("female", "male") for p in (5, 50, 95)]
 
@@ -146,49 +149,64 @@ def test_bad_scene_arguments(kwargs, error, match):
     assert issubclass(error, DoffsimError)
 
 
-def test_a_rebuilt_scene_is_a_fresh_copy_of_the_same_model():
-    import doffsim.scene.build as scene_module
-    from doffsim.scene.build import SCENE_CACHE_SIZE, reuse_scenes
-
+def test_a_context_scene_is_a_fresh_copy_of_the_same_model():
     args = ("p50-female", (1.0, 0.0, np.pi))
     fresh, _ = build_scene(*args, ppe="goggles")
-    with reuse_scenes():
-        first, handle = build_scene(*args, ppe="goggles")
-        first.opt.timestep = 0.01  # a caller changing its own model...
-        first.body_pos[1] += 1.0
-        with reuse_scenes():  # nested: the same kept scenes
-            again, handle_again = build_scene(*args, ppe="goggles")
-        assert again is not first and handle_again is handle  # the handle is immutable
-        # ...changes nobody else's: the copy equals a scene compiled afresh.
-        assert again.opt.timestep == fresh.opt.timestep != 0.01
-        for field in ("body_pos", "geom_size", "qpos0", "key_qpos", "eq_data",
-                      "actuator_gainprm"):
-            np.testing.assert_array_equal(getattr(again, field), getattr(fresh, field))
-        runs = []
-        for model in (again, fresh):
-            data = mujoco.MjData(model)
-            mujoco.mj_resetDataKeyframe(model, data, 0)
-            for _ in range(50):
-                mujoco.mj_step(model, data)
-            runs.append(data.qpos.copy())
-        np.testing.assert_array_equal(*runs)  # bit for bit
-        # Other arguments are other scenes (-0.0 too); the kept ones stay bounded.
-        assert len(scene_module._SCENES) == 1
-        build_scene("p50-female", (1.0, -0.0, np.pi), ppe="goggles")
-        assert len(scene_module._SCENES) == 2
-        for k in range(SCENE_CACHE_SIZE + 2):
-            build_scene("p50-female", (1.0 + 0.01 * k, 0.0, np.pi))
-        assert len(scene_module._SCENES) == SCENE_CACHE_SIZE
-    assert scene_module._SCENES is None  # dropped with the block
+    context = RunContext()
+    first, handle = context.scene(*args, ppe="goggles")
+    first.opt.timestep = 0.01  # a caller changing its own model...
+    first.body_pos[1] += 1.0
+    again, handle_again = context.scene(*args, ppe="goggles")
+    assert again is not first and handle_again is handle  # the handle is immutable
+    assert context.compiled == 1
+    # ...changes nobody else's: the copy equals a scene compiled afresh.
+    assert again.opt.timestep == fresh.opt.timestep != 0.01
+    for field in ("body_pos", "geom_size", "qpos0", "key_qpos", "eq_data", "actuator_gainprm"):
+        np.testing.assert_array_equal(getattr(again, field), getattr(fresh, field))
+    runs = []
+    for model in (again, fresh):
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+        for _ in range(50):
+            mujoco.mj_step(model, data)
+        runs.append(data.qpos.copy())
+    np.testing.assert_array_equal(*runs)  # bit for bit
+    # Other arguments are other scenes (-0.0 too); the kept ones stay bounded.
+    context.scene("p50-female", (1.0, -0.0, np.pi), ppe="goggles")
+    assert context.compiled == 2
+    for k in range(SCENE_CAPACITY + 2):
+        context.scene("p50-female", (1.0 + 0.01 * k, 0.0, np.pi))
+    assert context.compiled == 2 + SCENE_CAPACITY + 2
+    context.scene(*args, ppe="goggles")  # dropped as the least recently used
+    assert context.compiled == 2 + SCENE_CAPACITY + 3
 
 
-def test_outside_a_reuse_block_every_scene_is_compiled_afresh(monkeypatch):
+def test_every_build_compiles_afresh_and_contexts_do_not_share(monkeypatch):
     import doffsim.scene.build as scene_module
 
     settled, _ = build_scene("p50-female", (1.0, 0.0, np.pi), ppe="goggles")
-    # A changed constant is seen by the next call (nothing was kept): the
-    # goggles' home pose is where they were left, unsettled.
+    kept = RunContext()
+    kept.scene("p50-female", (1.0, 0.0, np.pi), ppe="goggles")
+    # A changed constant is seen by the next build and by a new context (nothing
+    # is kept outside a context): the goggles' home pose is where they were left.
     monkeypatch.setattr(scene_module, "SETTLE_SECONDS", 0.0)
     unsettled, _ = build_scene("p50-female", (1.0, 0.0, np.pi), ppe="goggles")
-    assert scene_module._SCENES is None
     assert np.abs(settled.key_qpos - unsettled.key_qpos).max() > 1e-3
+    other, _ = RunContext().scene("p50-female", (1.0, 0.0, np.pi), ppe="goggles")
+    np.testing.assert_array_equal(other.key_qpos, unsettled.key_qpos)
+    # The context that compiled before the change keeps what it compiled.
+    same, _ = kept.scene("p50-female", (1.0, 0.0, np.pi), ppe="goggles")
+    np.testing.assert_array_equal(same.key_qpos, settled.key_qpos)
+
+
+def test_a_context_fits_each_item_once_and_hands_out_the_same_design():
+    context = RunContext()
+    design = context.ppe_design("apron", parse_subject("p50-male"))
+    assert context.ppe_design("apron", parse_subject("p50-male")) is design
+    assert context.person_ties("apron", parse_subject("p50-male")) == {"neck_loop", "waist_tie"}
+    # Composing a scene copies the design's spec: the design can be used again.
+    context.scene("p50-male", (0.8, 0.0, np.pi), ppe="apron")
+    context.scene("p50-male", (0.9, 0.0, np.pi), ppe="apron")
+    assert context.compiled == 2
+    with pytest.raises(InvalidValueError, match="RunContext"):
+        context_or_new("context")

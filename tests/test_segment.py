@@ -9,9 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from doffsim.demo.types import Demonstration, GraspEvent, Subject
+from doffsim.demo.types import Demonstration, Subject
 from doffsim.errors import InvalidValueError
 from doffsim.human.anthropometry import Anthropometry
+from doffsim.scene.grasp import GraspEvent
 from doffsim.segment import MIN_DURATION, Segment, segment_demonstration
 from doffsim.stance import Stance
 

@@ -10,7 +10,10 @@ import sys
 import pytest
 
 from doffsim.errors import DoffsimError, InvalidValueError
-from doffsim.study.study import COLUMNS, CONDITIONS, StudyConfig, choose_assisted, run_study
+from doffsim.study import COLUMNS, CONDITIONS, StudyConfig, StudyRow, choose_assisted, run_study
+from doffsim.study import run as study_run
+from doffsim.study.config import UNIT_SECONDS
+from doffsim.study.rows import format_scores, read_scores, read_unit, unit_path, write_unit
 
 CONFIG = StudyConfig(subjects=2, tasks=("goggles", "faceshield"), population=4, iterations=1,
                      stance_xs=(0.9, 1.0), stance_ys=(0.0, 0.15))
@@ -103,8 +106,6 @@ def test_bad_configuration(kwargs, match):
 def test_the_longest_units_run_first_and_the_table_keeps_its_order(tmp_path, monkeypatch):
     # The work is ordered by UNIT_SECONDS (longest first, table order among
     # equals); scores.csv stays in table order whatever order units finish in.
-    import doffsim.study.study as study_module
-
     config = StudyConfig(subjects=2, tasks=("goggles", "hood", "apron"))
     ran = []
 
@@ -113,40 +114,65 @@ def test_the_longest_units_run_first_and_the_table_keeps_its_order(tmp_path, mon
         ran.append((task, name))
         return task, name, f"not run ({task} {name})"  # a failure row keeps it short
 
-    monkeypatch.setattr(study_module, "_work", fake_work)
-    import doffsim.study.report as report
-
-    monkeypatch.setattr(report, "write_report", lambda *a: None)  # no table of no units
+    monkeypatch.setattr(study_run, "_work", fake_work)
+    monkeypatch.setattr(study_run.report, "write_report", lambda *a: None)  # no table of no units
     run_study(config, tmp_path, jobs=1)
-    seconds = study_module.UNIT_SECONDS
+    seconds = UNIT_SECONDS
     assert seconds["hood"] > seconds["apron"] > seconds["goggles"]
     assert ran == [("hood", "s01"), ("hood", "s02"), ("apron", "s01"), ("apron", "s02"),
                    ("goggles", "s01"), ("goggles", "s02")]
     assert (tmp_path / "failures.txt").read_text().splitlines()[0] == "hood s01: not run (hood s01)"
 
 
-def _assisted_row(variant, lam, score="1.0", feasible="true", safe="true", off_body="true"):
-    row = dict.fromkeys(COLUMNS, "")
-    row.update(task="hood", subject="s01", condition=f"assisted_{variant}", variant=variant,
-               feasible=feasible, safe=safe, off_body=off_body)
-    row["lambda"], row["score"] = lam, score
-    return row
+def _assisted_row(variant, lam, score=1.0, feasible=True, safe=True, off_body=True):
+    return StudyRow("hood", "s01", f"assisted_{variant}", variant, hands_to_face=lam, score=score,
+                    feasible=feasible, safe=safe, off_body=off_body)
 
 
 def test_the_compared_variant_is_the_lower_lambda_among_feasible_safe_removals():
-    transfer, support = _assisted_row("transfer", "0.0"), _assisted_row("support", "0.5")
+    transfer, support = _assisted_row("transfer", 0.0), _assisted_row("support", 0.5)
     assert choose_assisted([transfer, support]) is transfer
     # Equal λ: the lower S.
-    support["lambda"], support["score"] = "0.0", "0.5"
+    support = _assisted_row("support", 0.0, score=0.5)
     assert choose_assisted([transfer, support]) is support
     # An infeasible plan loses to a feasible one, whatever its λ.
-    support["feasible"] = "false"
+    support = _assisted_row("support", 0.0, score=0.5, feasible=False)
     assert choose_assisted([transfer, support]) is transfer
     # Neither feasible: the one that took the item off safely wins.
-    transfer.update(feasible="false", safe="false")
+    transfer = _assisted_row("transfer", 0.0, feasible=False, safe=False)
     assert choose_assisted([transfer, support]) is support
     # A feasible plan that was unsafe does not beat an infeasible safe removal.
-    transfer["feasible"] = "true"
+    transfer = _assisted_row("transfer", 0.0, safe=False)
+    assert choose_assisted([transfer, support]) is support
+    # Neither took it off: the safe one wins over the lower λ.
+    transfer = _assisted_row("transfer", 0.0, safe=False, off_body=False)
+    support = _assisted_row("support", 0.4, off_body=False)
     assert choose_assisted([transfer, support]) is support
     # No executed variant (no λ): nothing to compare.
-    assert choose_assisted([_assisted_row("transfer", ""), _assisted_row("support", "")]) is None
+    unscored = [_assisted_row("transfer", None), _assisted_row("support", None)]
+    assert choose_assisted(unscored) is None
+
+
+def test_rows_keep_ten_decimals_and_round_trip_through_their_files(tmp_path):
+    row = StudyRow("goggles", "s01", "assisted_support", "support", hands_to_face=1 / 3,
+                   effort_reba=0.0, score=-0.0, feasible=True, off_body=False,
+                   robot_penetration=2e-12, stance=(0.9, -0.15, math.pi), note="a, b")
+    assert row.hands_to_face == 0.3333333333 and row.robot_penetration == 0.0
+    cells = row.csv_cells()
+    assert cells["lambda"] == "0.3333333333" and cells["score"] == "-0.0"
+    assert cells["feasible"] == "true" and cells["off_body"] == "false" and cells["safe"] == ""
+    assert cells["stance_theta"] == "3.1415926536" and cells["manipulability"] == ""
+    assert StudyRow.from_csv_cells(cells, "here") == row
+    (tmp_path / "units").mkdir()
+    write_unit(tmp_path, "goggles", "s01", [row])
+    assert read_unit(unit_path(tmp_path, "goggles", "s01")) == [row]
+    (tmp_path / "scores.csv").write_text(format_scores([row]))
+    assert read_scores(tmp_path / "scores.csv") == [row]
+    # A unit file of the first layout (the CSV's cells) still reads.
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps({"schema": 1, "rows": [cells]}))
+    assert read_unit(old) == [row]
+    with pytest.raises(InvalidValueError, match="feasible"):
+        StudyRow.from_csv_cells({**cells, "feasible": "yes"}, "here")
+    with pytest.raises(InvalidValueError, match="condition"):
+        StudyRow("goggles", "s01", "assisted_sometimes")

@@ -9,7 +9,7 @@ import pytest
 
 from doffsim.errors import DoffsimError
 from doffsim.scene.build import build_scene
-from doffsim.scene.handle import PPE_PREFIX
+from doffsim.scene.names import PPE_PREFIX
 from doffsim.viz.video import Clip, _set_part_poses, write_side_by_side
 
 

@@ -47,9 +47,10 @@ from pathlib import Path
 import numpy as np
 
 from doffsim.demo.subjects import subject_from_name
-from doffsim.demo.types import Demonstration, GraspEvent, Subject
+from doffsim.demo.types import Demonstration, Subject
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.human.names import JOINTS
+from doffsim.scene.grasp import GraspEvent
 from doffsim.stance import Stance
 
 #: Factor from each accepted angle unit to radians.

@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import importlib
 import zlib
-from types import MappingProxyType
 
 import mujoco
 import numpy as np
 
+from doffsim.context import RunContext, context_or_new
+from doffsim.demo.scripts import script_for
 from doffsim.demo.steps import (
     Event,
     Grasp,
@@ -30,25 +31,23 @@ from doffsim.demo.steps import (
     minimum_jerk,
     palm_rotation,
 )
-from doffsim.demo.types import Demonstration, GraspEvent, Subject
+from doffsim.demo.types import TREMOR_TIME, Demonstration, Subject
 from doffsim.errors import DoffsimError, unknown_name
 from doffsim.human import names
 from doffsim.ik.human import HandTarget, HumanIK
-from doffsim.ppe.state import PpeStateReader
+from doffsim.ppe.state import ON_BODY, STRAP_EXTENSION, TIE_RELEASED_PREFIX, PpeStateReader
 from doffsim.ppe.ties import TieMonitor
-from doffsim.scene.build import build_scene
-from doffsim.scene.grasp import GraspError, grasp, held_by, release
-from doffsim.scene.handle import HUMAN_PREFIX, PPE_PREFIX, SceneHandle
+from doffsim.scene.grasp import GraspError, GraspEvent, grasp, held_by, release
+from doffsim.scene.handle import SceneHandle
+from doffsim.scene.names import HUMAN_PREFIX, PPE_PREFIX
 from doffsim.scene.simulate import check_warnings
 from doffsim.stance import DEMO_STANCE, Stance, stance_to_world
+from doffsim.validation import FrozenMap
 
 #: Control and recording rate [Hz]: an integer number of 2 ms physics steps.
 RECORD_HZ = 50.0
 #: Time the scene runs on after the last step (the item falls) [s].
 TAIL_SECONDS = 0.6
-#: Tremor: an Ornstein-Uhlenbeck process on the arm servo targets with this
-#: time constant [s] (slow sway, not jitter).
-TREMOR_TIME = 0.3
 #: A grasp is attempted when the hand is within this of the site [m].
 GRASP_REACH = 0.03
 #: Weight of the palm orientation at grasp sites against the position [m/rad].
@@ -88,7 +87,7 @@ def _event_function(name: str):
     return event
 
 
-class _Runner:
+class _ScriptRunner:
     """Steps a scene through a script and records it."""
 
     def __init__(
@@ -257,11 +256,11 @@ class _Runner:
         check_warnings(self.data, f"the {task} demonstration")
         f = self.frames
         t0 = f["t"][0]
-        state = {"on_body": np.array(f["on_body"], dtype=bool)}
+        state = {ON_BODY: np.array(f["on_body"], dtype=bool)}
         if self.handle.ppe_item.strap_qpos >= 0:
-            state["strap_extension"] = np.array(f["strap"])
+            state[STRAP_EXTENSION] = np.array(f["strap"])
         for k, name in enumerate(self.ties.names):
-            state[f"tie_released:{name}"] = np.array([row[k] for row in f["ties"]], dtype=bool)
+            state[TIE_RELEASED_PREFIX + name] = np.array([row[k] for row in f["ties"]], dtype=bool)
         events = tuple(e._replace(time=e.time - t0) for e in self.events)
         # Releases name the site that was grasped on that part.
         grasped = {(e.grasper, e.part): e.site for e in events if e.action == "grasp"}
@@ -276,7 +275,7 @@ class _Runner:
             part_names=self.part_names,
             part_poses=np.array(f["poses"]),
             grasp_events=events,
-            ppe_state=MappingProxyType(state),
+            ppe_state=FrozenMap(state),
             source="scripted",
         )
 
@@ -287,6 +286,8 @@ def run_script(
     script: tuple[Step, ...],
     stance: Stance = DEMO_STANCE,
     seed: int | None = None,
+    *,
+    context: RunContext | None = None,
 ) -> Demonstration:
     """Carries out a script for a subject and records the demonstration.
 
@@ -296,15 +297,16 @@ def run_script(
         stance: Where the person stands.
         script: The steps.
         seed: Seed of the style noise; default derived from the subject's seed and the task.
+        context: The run's scenes (default a fresh one).
 
     Raises:
         ScriptError: If a hand misses the site it should grasp.
         ModelError: On MuJoCo warnings.
     """
-    model, handle = build_scene(subject.anthropometry, stance, ppe=task)
+    model, handle = context_or_new(context).scene(subject.anthropometry, stance, ppe=task)
     if seed is None:
         seed = (subject.seed * 1_000_003 + zlib.crc32(task.encode())) % 2**32
-    runner = _Runner(model, handle, subject, np.random.default_rng(seed))
+    runner = _ScriptRunner(model, handle, subject, np.random.default_rng(seed))
     for step in script:
         runner.run(step)
     runner._hold(TAIL_SECONDS)
@@ -312,7 +314,8 @@ def run_script(
 
 
 def generate_demonstration(
-    task: str, subject: Subject, stance: Stance = DEMO_STANCE, seed: int | None = None
+    task: str, subject: Subject, stance: Stance = DEMO_STANCE, seed: int | None = None, *,
+    context: RunContext | None = None,
 ) -> Demonstration:
     """The scripted unassisted doffing of one item by one subject (``doffsim.demo.scripts``).
 
@@ -321,11 +324,11 @@ def generate_demonstration(
         subject: The simulated subject.
         stance: Where the person stands (default in front of the robot, out of its reach).
         seed: Seed of the style noise; default derived from the subject's seed and the task.
+        context: The run's scenes (default a fresh one).
 
     Raises:
         UnknownNameError: For an item without a script.
         ScriptError: If the scripted motion cannot be carried out.
     """
-    from doffsim.demo.scripts import script_for
-
-    return run_script(task, subject, script_for(task), stance=stance, seed=seed)
+    return run_script(task, subject, script_for(task), stance=stance, seed=seed,
+                      context=context)

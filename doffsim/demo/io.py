@@ -48,9 +48,10 @@ from typing import Any
 import numpy as np
 
 from doffsim import npzio
-from doffsim.demo.types import Demonstration, GraspEvent
+from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.npzio import HEADER_ENTRY, Header
+from doffsim.scene.grasp import GraspEvent
 from doffsim.stance import Stance
 
 SCHEMA = "doffsim.demonstration"

@@ -12,9 +12,10 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from doffsim.context import RunContext, context_or_new
 from doffsim.demo.types import Demonstration
-from doffsim.scene.build import build_scene
-from doffsim.scene.handle import PPE_PREFIX, SceneHandle
+from doffsim.scene.handle import SceneHandle
+from doffsim.scene.names import PPE_PREFIX
 
 
 class DemonstrationScene(NamedTuple):
@@ -34,9 +35,11 @@ class DemonstrationScene(NamedTuple):
     part_bodies: tuple[int, ...]
 
 
-def demonstration_scene(demo: Demonstration) -> DemonstrationScene:
-    """Rebuilds a demonstration's scene and its per-frame configurations."""
-    model, handle = build_scene(demo.subject.anthropometry, demo.stance, ppe=demo.task)
+def demonstration_scene(demo: Demonstration,
+                        context: RunContext | None = None) -> DemonstrationScene:
+    """Rebuilds a demonstration's scene (from the run's ``context``) and its configurations."""
+    model, handle = context_or_new(context).scene(demo.subject.anthropometry, demo.stance,
+                                                  ppe=demo.task)
     qpos = np.repeat(handle.home_qpos[None], demo.n_frames, axis=0)
     qpos[:, handle.human.qpos] = demo.full_qpos()
     bodies = tuple(model.body(PPE_PREFIX + part).id for part in demo.part_names)

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from doffsim.errors import InvalidValueError
-from doffsim.scene.handle import HUMAN_PREFIX, PPE_PREFIX
+from doffsim.scene.names import HUMAN_PREFIX, PPE_PREFIX
 
 FRAME_KINDS = ("site", "body", "stance")
 

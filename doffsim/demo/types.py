@@ -16,8 +16,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
-from typing import NamedTuple
 
 import numpy as np
 
@@ -25,11 +23,10 @@ from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.names import JOINTS
 from doffsim.ppe import PPE_ITEMS
-from doffsim.scene.grasp import GRASPERS
+from doffsim.scene.grasp import GRASP_ACTIONS, GRASPERS, GraspEvent
 from doffsim.stance import Stance
-from doffsim.validation import frozen, frozen64, real_array, real_scalar
+from doffsim.validation import FrozenMap, frozen, frozen64, real_array, real_scalar
 
-GRASP_ACTIONS = ("grasp", "release")
 #: Where a demonstration came from: simulated by doffsim, or recorded from a person.
 SOURCES = ("scripted", "recorded")
 #: Largest accepted ``|RᵀR − I|`` entry of a pose's rotation block, and
@@ -38,6 +35,9 @@ SOURCES = ("scripted", "recorded")
 #: orthonormal to about 1e-15; 1e-6 still accepts poses that went through
 #: float32 (about 1e-7) but rejects a wrong matrix.
 ROTATION_TOLERANCE = 1e-6
+#: The tremor of a subject's style: an Ornstein-Uhlenbeck process on the arm
+#: servo targets with this time constant [s] (slow sway, not jitter).
+TREMOR_TIME = 0.3
 #: numpy dtype kinds accepted for a PPE state channel: bool, int, uint, float.
 PPE_STATE_KINDS = "biuf"
 
@@ -124,27 +124,6 @@ def check_seed(seed: object, name: str = "seed") -> int:
     return int(seed)
 
 
-class GraspEvent(NamedTuple):
-    """A grasp or release of a PPE grasp site.
-
-    Checked by :class:`Demonstration` (a NamedTuple cannot check itself).
-
-    Attributes:
-        time: When [s], on the demonstration's clock.
-        grasper: ``"human/left"``, ``"human/right"``, ``"robot/left"`` or ``"robot/right"``.
-        site: The PPE grasp site (unprefixed, e.g. ``"strap_back"``).
-        part: The PPE part (body) the site is on (unprefixed, e.g. ``"band"``);
-            one of the demonstration's ``part_names``.
-        action: ``"grasp"`` or ``"release"``.
-    """
-
-    time: float
-    grasper: str
-    site: str
-    part: str
-    action: str
-
-
 @dataclass(frozen=True, eq=False)
 class Demonstration:
     """One unassisted doffing demonstration.
@@ -187,7 +166,7 @@ class Demonstration:
     part_names: tuple[str, ...]
     part_poses: np.ndarray
     grasp_events: tuple[GraspEvent, ...] = ()
-    ppe_state: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
+    ppe_state: FrozenMap = field(default_factory=lambda: FrozenMap({}))
     source: str = "scripted"
 
     def __post_init__(self) -> None:
@@ -416,7 +395,7 @@ def _grasp_events(
     return tuple(out)
 
 
-def _ppe_state(state: object, n: int) -> MappingProxyType:
+def _ppe_state(state: object, n: int) -> FrozenMap:
     """The PPE state channels as a read-only mapping of read-only (n,) arrays."""
     if not isinstance(state, Mapping):
         raise InvalidValueError(
@@ -447,4 +426,4 @@ def _ppe_state(state: object, n: int) -> MappingProxyType:
             i = int(np.argmax(~np.isfinite(arr)))
             raise InvalidValueError(f"{where} must be finite; got {arr[i]} at frame {i}")
         out[name] = frozen(arr, arr.dtype.newbyteorder("="))
-    return MappingProxyType(out)
+    return FrozenMap(out)

@@ -69,9 +69,8 @@ region boundary, where the cost jumps.
 
 from __future__ import annotations
 
-import functools
 import itertools
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -79,6 +78,7 @@ import numpy as np
 from doffsim.ergonomics.posture import DEFAULT_NEUTRAL_TOLERANCE_DEG, SNAPPED_ANGLES
 from doffsim.ergonomics.reba import RebaPosture, reba
 from doffsim.errors import InvalidValueError, unknown_name
+from doffsim.human import names
 from doffsim.validation import real_array, real_scalar
 
 COST_FIELD_DIMS = (
@@ -421,20 +421,18 @@ def _boxes(
     return lo, hi, valid
 
 
-@functools.lru_cache(maxsize=32)
-def _cached_field(
-    dims: tuple[str, ...], context: RebaPosture, neutral_tolerance_deg: float
-) -> RebaCostField:
-    return RebaCostField.build(dims, context, neutral_tolerance_deg)
-
-
 def smoothed_reba_cost(
     angles: object,
     context: RebaPosture | None = None,
     dims: Sequence[str] = COST_FIELD_DIMS,
     neutral_tolerance_deg: float = DEFAULT_NEUTRAL_TOLERANCE_DEG,
 ) -> float | np.ndarray:
-    """The region boundary distance of postures (builds and caches the field).
+    """The region boundary distance of postures (builds the field, ~0.15 s, for this call).
+
+    To score many batches of postures, build the field once
+    (:meth:`RebaCostField.build`, or a run's
+    :meth:`doffsim.context.RunContext.reba_cost_field`) and call its
+    :meth:`~RebaCostField.cost`.
 
     Args:
         angles: Posture angles [deg] in ``dims`` order, shape (d,) or (..., d).
@@ -456,4 +454,55 @@ def smoothed_reba_cost(
     tol = real_scalar(
         "neutral_tolerance_deg", neutral_tolerance_deg, "a finite real number in [0, 20) [deg]"
     )
-    return _cached_field(dims, context, tol).cost(angles)
+    return RebaCostField.build(dims, context, tol).cost(angles)
+
+
+# Angles of postures, vectorised (the field's inputs from body poses).
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+
+
+def _angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    c = np.cross(a, b)
+    return np.degrees(np.arctan2(np.linalg.norm(c, axis=-1), np.einsum("...i,...i->...", a, b)))
+
+
+def reba_field_angles(poses: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The smoothed REBA cost's angles [deg] of postures, per arm, from body poses.
+
+    The definitions of :class:`doffsim.ergonomics.posture.PostureExtractor`,
+    vectorised over leading axes (candidates, frames).
+
+    Args:
+        poses: Body name (:data:`doffsim.human.names.BODIES`) -> world poses (..., 4, 4).
+
+    Returns:
+        Side -> angles (..., 6) in :data:`doffsim.ergonomics.cost_field.COST_FIELD_DIMS`
+        order: trunk, neck, upper arm, elbow, wrist and knee flexion.
+    """
+    pelvis, torso, head = poses["pelvis"], poses["torso"], poses["head"]
+    forward = pelvis[..., :3, 0].copy()
+    forward[..., 2] = 0.0
+    forward = _unit(forward)
+    t = torso[..., :3, 2]
+    trunk = np.degrees(np.arctan2(np.einsum("...i,...i->...", t, forward), t[..., 2]))
+    R_torso = torso[..., :3, :3]
+    neck_rel = np.swapaxes(R_torso, -1, -2) @ head[..., :3, :3]
+    neck = np.degrees(np.arctan2(neck_rel[..., 0, 2], neck_rel[..., 2, 2]))
+    knee = np.maximum(*[
+        _angle_between(poses[f"{side}_shank"][..., :3, 3] - poses[f"{side}_thigh"][..., :3, 3],
+                       poses[f"{side}_foot"][..., :3, 3] - poses[f"{side}_shank"][..., :3, 3])
+        for side in names.SIDES])
+    out = {}
+    for side, s in (("left", 1.0), ("right", -1.0)):
+        upper, fore, hand = (poses[f"{side}_{b}"] for b in ("upper_arm", "forearm", "hand"))
+        u = _unit(fore[..., :3, 3] - upper[..., :3, 3])
+        w = _unit(hand[..., :3, 3] - fore[..., :3, 3])
+        u_t = np.einsum("...ji,...j->...i", R_torso, u)
+        flexion = np.degrees(np.arctan2(u_t[..., 0], -u_t[..., 2]))
+        h_f = np.einsum("...ji,...j->...i", fore[..., :3, :3], -hand[..., :3, 2])
+        wrist = np.degrees(np.arctan2(-s * h_f[..., 1], -h_f[..., 2]))
+        out[side] = np.stack([trunk, neck, flexion, _angle_between(u, w), wrist, knee], axis=-1)
+    return out

@@ -112,21 +112,15 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
-from doffsim.ergonomics.reba import (
-    RebaPosture,
-    RebaResult,
-    _check_flag,
-    _check_int,
-    _check_load,
-    reba,
-)
+from doffsim.ergonomics.fields import check_flag, check_int, check_load
+from doffsim.ergonomics.reba import RebaPosture, RebaResult, reba
 from doffsim.ergonomics.rula import LOAD_MODES, RulaPosture, RulaResult, rula
 from doffsim.errors import InvalidValueError
 from doffsim.human import names
 from doffsim.validation import real_array, real_scalar
 
 if TYPE_CHECKING:
-    from doffsim.scene.build import SceneHandle
+    from doffsim.scene.handle import SceneHandle
 
 DEFAULT_NEUTRAL_TOLERANCE_DEG = 5.0
 """Default neutral tolerance [deg]: smaller trunk, neck and wrist angles count as 0."""
@@ -196,11 +190,11 @@ class TaskFactors:
     arm_supported: bool = False
 
     def __post_init__(self) -> None:
-        _check_load(self, "load_kg")
+        check_load(self, "load_kg")
         for name in ("shock", "muscle_use", "arm_supported"):
-            _check_flag(self, name)
-        _check_int(self, "coupling", 0, 3)
-        _check_int(self, "activity", 0, 3)
+            check_flag(self, name)
+        check_int(self, "coupling", 0, 3)
+        check_int(self, "activity", 0, 3)
         if not isinstance(self.load_mode, str) or self.load_mode not in LOAD_MODES:
             raise InvalidValueError(
                 f"TaskFactors.load_mode must be one of {', '.join(LOAD_MODES)}; "
@@ -374,7 +368,7 @@ class PostureExtractor:
 
     Args:
         model: The compiled scene (``build_scene(...).model``).
-        handle: Its :class:`~doffsim.scene.SceneHandle`.
+        handle: Its :class:`~doffsim.scene.handle.SceneHandle`.
         neutral_tolerance_deg: Trunk, neck and wrist angles with a smaller
             magnitude count as exactly neutral [deg], >= 0.
         thresholds: Flag thresholds (default :class:`PostureThresholds`).

@@ -43,15 +43,17 @@ The paper does not say what a supported upper arm in the neutral band scores
 
 from __future__ import annotations
 
-import math
 import numbers
 from dataclasses import dataclass
 
-import numpy as np
-
+from doffsim.ergonomics.fields import (
+    check_angle,
+    check_flag,
+    check_int,
+    check_load,
+)
 from doffsim.errors import InvalidValueError
 
-MAX_ABS_ANGLE_DEG = 180.0
 """Largest magnitude [deg] accepted for any posture angle."""
 
 # Hignett & McAtamney (2000), Table A: rows trunk score 1..5; within a row,
@@ -121,57 +123,6 @@ _FLAGS = (
 )
 
 
-def _where(obj: object, name: str) -> str:
-    return f"{type(obj).__name__}.{name}"
-
-
-def _is_real(value: object) -> bool:
-    # bool is an Integral, but True as an angle or a load is a caller's mistake.
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-def _check_angle(obj: object, name: str) -> None:
-    """Stores field ``name`` of ``obj`` as a float, or raises if it is no angle."""
-    value = getattr(obj, name)
-    if not _is_real(value) or not math.isfinite(value) or abs(value) > MAX_ABS_ANGLE_DEG:
-        raise InvalidValueError(
-            f"{_where(obj, name)} must be a finite angle in "
-            f"[-{MAX_ABS_ANGLE_DEG:g}, {MAX_ABS_ANGLE_DEG:g}] deg; got {value!r}"
-        )
-    object.__setattr__(obj, name, float(value))
-
-
-def _check_flag(obj: object, name: str) -> None:
-    """Stores field ``name`` of ``obj`` as a bool, or raises if it is not one."""
-    value = getattr(obj, name)
-    # NumPy comparisons yield np.bool_, which is a truth value all the same.
-    if not isinstance(value, (bool, np.bool_)):
-        raise InvalidValueError(f"{_where(obj, name)} must be True or False; got {value!r}")
-    object.__setattr__(obj, name, bool(value))
-
-
-def _check_load(obj: object, name: str) -> None:
-    """Stores field ``name`` of ``obj`` as a float, or raises if it is no load."""
-    value = getattr(obj, name)
-    if not _is_real(value) or not math.isfinite(value) or value < 0:
-        raise InvalidValueError(f"{_where(obj, name)} must be a finite load >= 0 kg; got {value!r}")
-    object.__setattr__(obj, name, float(value))
-
-
-def _check_int(obj: object, name: str, low: int, high: int) -> None:
-    """Stores field ``name`` of ``obj`` as an int, or raises if not in [low, high]."""
-    value = getattr(obj, name)
-    if (
-        not isinstance(value, numbers.Integral)
-        or isinstance(value, bool)
-        or not low <= value <= high
-    ):
-        raise InvalidValueError(
-            f"{_where(obj, name)} must be an integer in [{low}, {high}]; got {value!r}"
-        )
-    object.__setattr__(obj, name, int(value))
-
-
 @dataclass(frozen=True)
 class RebaPosture:
     """One observed posture and task, as REBA describes it.
@@ -227,12 +178,12 @@ class RebaPosture:
 
     def __post_init__(self) -> None:
         for name in _ANGLES:
-            _check_angle(self, name)
+            check_angle(self, name)
         for name in _FLAGS:
-            _check_flag(self, name)
-        _check_load(self, "load_kg")
-        _check_int(self, "coupling", 0, len(COUPLING_CHOICES) - 1)
-        _check_int(self, "activity", 0, 3)
+            check_flag(self, name)
+        check_load(self, "load_kg")
+        check_int(self, "coupling", 0, len(COUPLING_CHOICES) - 1)
+        check_int(self, "activity", 0, 3)
 
 
 @dataclass(frozen=True)

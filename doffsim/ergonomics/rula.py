@@ -62,7 +62,7 @@ import numbers
 from dataclasses import dataclass
 
 # The argument checks are shared with REBA so both report bad fields alike.
-from doffsim.ergonomics.reba import _check_angle, _check_flag, _check_load
+from doffsim.ergonomics.fields import check_angle, check_flag, check_load
 from doffsim.errors import InvalidValueError
 
 LOAD_MODES = ("intermittent", "static", "repeated")
@@ -220,10 +220,10 @@ class RulaPosture:
 
     def __post_init__(self) -> None:
         for name in _ANGLES:
-            _check_angle(self, name)
+            check_angle(self, name)
         for name in _FLAGS:
-            _check_flag(self, name)
-        _check_load(self, "load_kg")
+            check_flag(self, name)
+        check_load(self, "load_kg")
         if not isinstance(self.load_mode, str) or self.load_mode not in LOAD_MODES:
             raise InvalidValueError(
                 f"RulaPosture.load_mode must be one of {', '.join(LOAD_MODES)}; "

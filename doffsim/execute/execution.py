@@ -20,14 +20,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 
 import mujoco
 import numpy as np
 
 from doffsim import contacts
-from doffsim.demo.generate import TREMOR_TIME
-from doffsim.demo.types import GraspEvent
+from doffsim.context import RunContext, context_or_new
+from doffsim.demo.types import TREMOR_TIME
 from doffsim.errors import unknown_name
 from doffsim.execute.safety import SafetyMonitor, SafetyReport
 from doffsim.human import names as human_names
@@ -35,10 +34,10 @@ from doffsim.plan.plan import Plan
 from doffsim.ppe.state import PpeState, ppe_state
 from doffsim.ppe.ties import TieMonitor
 from doffsim.robot import names as robot_names
-from doffsim.scene.build import build_scene
-from doffsim.scene.grasp import GraspError, grasp, release
+from doffsim.scene.grasp import GraspError, GraspEvent, grasp, release
 from doffsim.scene.handle import SceneHandle
 from doffsim.scene.simulate import warning_counts
+from doffsim.validation import FrozenMap
 
 #: Move from home to the plan's first frame before the plan starts [s].
 PRE_ROLL = 1.0
@@ -85,7 +84,7 @@ class Execution:
     robot_penetration: float
     grasp_failures: tuple[GraspEvent, ...] = ()
     released_ties: tuple[str, ...] = ()
-    warnings: Mapping[str, int] = field(default_factory=lambda: MappingProxyType({}))
+    warnings: Mapping[str, int] = field(default_factory=lambda: FrozenMap({}))
 
     @property
     def off_body(self) -> bool:
@@ -126,11 +125,13 @@ class _Servos:
         data.ctrl[self.arms["right"]] = robot[7:]
 
 
-class _Runner:
-    def __init__(self, plan: Plan, tremor: float, seed: int) -> None:
+class _PlanRunner:
+    """Steps a plan through the full scene, with its monitors (see :func:`execute_plan`)."""
+
+    def __init__(self, plan: Plan, tremor: float, seed: int, context: RunContext) -> None:
         self.plan = plan
-        self.model, self.handle = build_scene(
-            plan.subject.anthropometry, plan.stance, ppe=plan.task, tools=dict(plan.tools))
+        self.model, self.handle = context.scene(
+            plan.subject.anthropometry, plan.stance, ppe=plan.task, tools=plan.tools)
         model = self.model
         self.data = mujoco.MjData(model)
         self.handle.reset(model, self.data)
@@ -239,7 +240,7 @@ class _Runner:
             qpos=np.array(qpos), contact_force=np.array(self.forces), plan_frames=plan_frames,
             final=ppe_state(model, data, self.handle), safety=self.safety.report(),
             robot_penetration=self.penetration, grasp_failures=tuple(self.failures),
-            released_ties=tuple(self.released), warnings=MappingProxyType(warning_counts(data)),
+            released_ties=tuple(self.released), warnings=FrozenMap(warning_counts(data)),
         )
 
 
@@ -255,7 +256,8 @@ def _min_jerk(tau: float) -> float:
     return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
 
 
-def execute_plan(plan: Plan, style_noise: bool = False, seed: int | None = None) -> Execution:
+def execute_plan(plan: Plan, style_noise: bool = False, seed: int | None = None, *,
+                 context: RunContext | None = None) -> Execution:
     """Runs a plan in the full scene and reports what happened.
 
     Args:
@@ -264,9 +266,12 @@ def execute_plan(plan: Plan, style_noise: bool = False, seed: int | None = None)
             own tremor (``plan.subject.style.tremor``, as in the
             demonstrations) instead of exactly.
         seed: Seed of that noise (default the subject's seed).
+        context: The run's scenes (default a fresh one).
 
     Returns:
         The :class:`Execution`.
     """
     tremor = plan.subject.style.tremor if style_noise else 0.0
-    return _Runner(plan, tremor, plan.subject.seed if seed is None else seed).run()
+    runner = _PlanRunner(plan, tremor, plan.subject.seed if seed is None else seed,
+                         context_or_new(context))
+    return runner.run()

@@ -14,17 +14,18 @@ limits to every contact (the conservative reading).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from types import MappingProxyType
 
 import mujoco
 import numpy as np
 
 from doffsim.ik.broadphase import SpherePairs
-from doffsim.scene.handle import HUMAN_PREFIX, PPE_PREFIX, SceneHandle
+from doffsim.scene.handle import SceneHandle
+from doffsim.scene.names import BIN_PREFIX, HUMAN_PREFIX, PPE_PREFIX
+from doffsim.validation import FrozenMap
 
 #: ISO/TS 15066:2016 Table A.2, maximum permissible quasi-static contact force
 #: per body region [N] (STACK_NOTES.md).
-ISO_TS_15066_LIMITS = MappingProxyType({
+ISO_TS_15066_LIMITS = FrozenMap({
     "skull_forehead": 130.0,
     "face": 65.0,
     "neck": 150.0,
@@ -69,9 +70,9 @@ class SafetyReport:
         unsafe_regions: Regions whose peak force exceeds the limit.
     """
 
-    min_clearance: MappingProxyType
-    peak_force: MappingProxyType
-    limits: MappingProxyType
+    min_clearance: FrozenMap
+    peak_force: FrozenMap
+    limits: FrozenMap
     max_tool_speed_near_head: float
     unsafe_regions: tuple[str, ...]
 
@@ -275,8 +276,8 @@ class SafetyMonitor:
     def report(self) -> SafetyReport:
         """The report so far."""
         unsafe = tuple(r for r in REGIONS if self.force[r] > ISO_TS_15066_LIMITS[r])
-        return SafetyReport(MappingProxyType(dict(self.clearance)),
-                            MappingProxyType(dict(self.force)), ISO_TS_15066_LIMITS,
+        return SafetyReport(FrozenMap(dict(self.clearance)),
+                            FrozenMap(dict(self.force)), ISO_TS_15066_LIMITS,
                             self.tool_speed, unsafe)
 
 
@@ -284,6 +285,6 @@ def _robot_bodies(model: mujoco.MjModel) -> set[int]:
     out = set()
     for b in range(1, model.nbody):
         name = model.body(b).name
-        if not name.startswith((HUMAN_PREFIX, PPE_PREFIX, "bin/")):
+        if not name.startswith((HUMAN_PREFIX, PPE_PREFIX, BIN_PREFIX)):
             out.add(b)
     return out

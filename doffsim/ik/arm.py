@@ -9,8 +9,11 @@ self-collision are hard limits (mink's, with fewer QP rows:
 default Baxter's bent ``home`` pose (q = 0 is a straight, singular arm).
 
 A solve gives up early once it stalls (:data:`STALL_WINDOW`), a two-arm
-solve once its joints stand still (:data:`PAIR_STILL_STEP`), and solves are
-remembered across instances (:func:`clear_solve_cache` forgets them).
+solve once its joints stand still (:data:`PAIR_STILL_STEP`), and each
+:class:`ArmIK` remembers its solves (:class:`SolveMemo`): a run keeps one
+ArmIK per tool choice (:class:`doffsim.context.RunContext`), so the transfer
+and support pipelines, which search the same stances for the same first
+grasp pose, solve each question once.
 
 Build (``ArmIK``) and solve (``ArmIK.solve``) are separate.
 """
@@ -19,7 +22,6 @@ from __future__ import annotations
 
 from collections import OrderedDict, deque
 from collections.abc import Mapping
-from types import MappingProxyType
 from typing import NamedTuple
 
 import mink
@@ -27,12 +29,13 @@ import mujoco
 import numpy as np
 
 from doffsim.errors import unknown_name
+from doffsim.ik.clearance import ClearanceBound
 from doffsim.ik.limits import JointBoxLimit, NearCollisionLimit
 from doffsim.ik.qp import PostureTask, solve_ik_velocity
 from doffsim.robot import names
 from doffsim.robot.baxter import check_tools, home_configuration, load_baxter_spec
 from doffsim.scene.handle import descends
-from doffsim.validation import real_array
+from doffsim.validation import FrozenMap, real_array
 
 #: Convergence: 1 mm and 0.01 rad (the Baxter model's FK tolerance).
 POSITION_TOLERANCE = 1e-3
@@ -42,7 +45,7 @@ IK_DAMPING = 1e-3
 #: Cost of the two tools' relative pose against the lead tool's pose (solve_pair).
 PAIR_COST = 100.0
 #: Baxter's joint speed limits [rad/s] (URDF: 1.5 shoulder and elbow, 4 wrist).
-JOINT_SPEEDS = MappingProxyType({
+JOINT_SPEEDS = FrozenMap({
     j: (1.5 if j.split("_")[1][0] in "se" else 4.0) for arm in names.ARMS
     for j in names.arm_joints(arm)})
 #: A solve gives up once its error (position [m] + STALL_ROTATION_WEIGHT ×
@@ -67,8 +70,7 @@ STALL_ROTATION_WEIGHT = 0.1  # [m/rad]
 #: keeps going.
 PAIR_STILL_STEP = 1e-6  # [rad]
 PAIR_STILL_ITERATIONS = 3
-#: Solves remembered across ArmIK instances (the transfer and support
-#: pipelines search the same stances for the same first grasp pose).
+#: Solves an ArmIK remembers (each memo, least recently used out first).
 SOLVE_CACHE_SIZE = 4096
 
 
@@ -90,10 +92,37 @@ class IkResult(NamedTuple):
     iterations: int
 
 
-_SOLVES: OrderedDict[tuple, IkResult] = OrderedDict()
-#: doffsim.ik.batch's first-waypoint solves: (tools, arm, target, budget) ->
-#: (q, converged, iterations); kept apart from ArmIK's (equal up to rounding only).
-_BATCH_SOLVES: OrderedDict[tuple, tuple[np.ndarray, int, int]] = OrderedDict()
+class SolveMemo:
+    """Solves remembered by their question, the least recently used forgotten first.
+
+    Args:
+        capacity: How many are kept.
+    """
+
+    def __init__(self, capacity: int = SOLVE_CACHE_SIZE) -> None:
+        self.capacity = int(capacity)
+        self._items: OrderedDict[tuple, object] = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def get(self, key: tuple) -> object | None:
+        """The answer remembered for ``key``, or None."""
+        if key not in self._items:
+            return None
+        self._items.move_to_end(key)
+        return self._items[key]
+
+    def put(self, key: tuple, value: object) -> None:
+        """Remembers an answer."""
+        self._items[key] = value
+        self._items.move_to_end(key)
+        while len(self._items) > self.capacity:
+            self._items.popitem(last=False)
+
+    def clear(self) -> None:
+        """Forgets every answer."""
+        self._items.clear()
 
 
 class Stall:
@@ -112,22 +141,27 @@ class Stall:
         return before - error < STALL_PROGRESS * before
 
 
-def clear_solve_cache() -> None:
-    """Forgets the remembered solves (for timing IK from cold, as the benchmarks do)."""
-    _SOLVES.clear()
-    _BATCH_SOLVES.clear()
-
-
 class ArmIK:
     """IK for the tool site of either Baxter arm.
 
     Args:
         tools: Tool per arm, as in the scene (``"gripper"`` or ``"suction"``).
+
+    Attributes:
+        solves: :meth:`solve`'s remembered answers.
+        batch_solves: :class:`doffsim.ik.batch.BatchArmIK`'s first-waypoint
+            solves on this model, ``(arm, target, budget) -> (q, converged,
+            iterations)``; kept apart from :attr:`solves` (they agree up to
+            rounding only).
+        collision_limit: The self-collision limit (mink rows of the pairs
+            :func:`_collision_pairs` watches).
     """
 
     def __init__(self, tools: Mapping[str, str] | None = None) -> None:
         self.tools = check_tools(tools)
-        self._key = tuple(sorted(self.tools.items()))
+        self.solves = SolveMemo()
+        self.batch_solves = SolveMemo()
+        self._clearance: dict[str, ClearanceBound] = {}
         self.model = load_baxter_spec(self.tools).compile()
         self.configuration = mink.Configuration(self.model)
         home = home_configuration()
@@ -162,24 +196,23 @@ class ArmIK:
             )
             for lead in names.ARMS
         }
-        self._limits = [
-            # Joint limits, and Baxter's joint speed limits (URDF: 1.5 rad/s
-            # shoulder and elbow, 4 rad/s wrist) that keep each step small, so
-            # the linearised collision limit cannot tunnel through the torso
-            # (STACK_NOTES.md): mink's ConfigurationLimit and VelocityLimit.
-            JointBoxLimit(self.model, JOINT_SPEEDS),
-            NearCollisionLimit(
-                self.model,
-                _collision_pairs(self.model),
-                minimum_distance_from_collisions=0.01,
-                collision_detection_distance=0.05,
-            ),
-        ]
+        # Joint limits, and Baxter's joint speed limits (URDF: 1.5 rad/s
+        # shoulder and elbow, 4 rad/s wrist) that keep each step small, so
+        # the linearised collision limit cannot tunnel through the torso
+        # (STACK_NOTES.md): mink's ConfigurationLimit and VelocityLimit.
+        self.joint_limit = JointBoxLimit(self.model, JOINT_SPEEDS)
+        self.collision_limit = NearCollisionLimit(
+            self.model,
+            _collision_pairs(self.model),
+            minimum_distance_from_collisions=0.01,
+            collision_detection_distance=0.05,
+        )
+        self._limits = [self.joint_limit, self.collision_limit]
 
     def tool_pose(self, arm: str, q: np.ndarray) -> np.ndarray:
         """T_world_tool (4, 4) of one arm at joint angles ``q`` (7,)."""
         qpos = self.home.copy()
-        qpos[self._qpos[self._check(arm)]] = q
+        qpos[self._qpos[self.check_arm(arm)]] = q
         self.configuration.update(qpos)
         frame = self.configuration.get_transform_frame_to_world(names.tool_site(arm), "site")
         return frame.as_matrix()
@@ -199,7 +232,7 @@ class ArmIK:
             q_init: Start (7,) [rad]; default the home pose.
             max_iterations: Iteration budget.
         """
-        self._check(arm)
+        self.check_arm(arm)
         T = real_array("T_world_target", T_world_target, "a (4, 4) homogeneous transform")
         qpos = self.home.copy()
         if q_init is not None:
@@ -212,16 +245,34 @@ class ArmIK:
         # solve would give (results cannot depend on what a process solved
         # before, e.g. when the planner runs its variants in parallel).
         T = np.round(T, 12) + 0.0  # + 0.0: no -0.0
-        key = (self._key, arm, T.tobytes(), qpos.tobytes(), int(max_iterations))
-        if key in _SOLVES:
-            _SOLVES.move_to_end(key)
-            hit = _SOLVES[key]
+        key = (arm, T.tobytes(), qpos.tobytes(), int(max_iterations))
+        hit = self.solves.get(key)
+        if hit is not None:
             return hit._replace(q=hit.q.copy())
         result = self._solve(arm, T, qpos, max_iterations)
-        _SOLVES[key] = result._replace(q=result.q.copy())
-        if len(_SOLVES) > SOLVE_CACHE_SIZE:
-            _SOLVES.popitem(last=False)
+        self.solves.put(key, result._replace(q=result.q.copy()))
         return result
+
+    def forget_solves(self) -> None:
+        """Forgets the remembered solves (to time IK from cold, as the benchmarks do)."""
+        self.solves.clear()
+        self.batch_solves.clear()
+
+    def clearance_bound(self, arm: str) -> ClearanceBound:
+        """The batched culling of one arm's collision pairs, the other arm at home (built once).
+
+        :class:`doffsim.ik.clearance.ClearanceBound` over :attr:`collision_limit`'s
+        pairs; its distance grid takes about a second to build.
+        """
+        if self.check_arm(arm) not in self._clearance:
+            root = self.model.body(f"{arm}_upper_shoulder").id
+            bodies = [b for b in range(self.model.nbody) if descends(self.model, b, root)]
+            limit = self.collision_limit
+            self._clearance[arm] = ClearanceBound(
+                self.model, self.home, bodies,
+                [(int(a), int(b)) for a, b in limit.geom_id_pairs],
+                limit.collision_detection_distance)
+        return self._clearance[arm]
 
     def _solve(self, arm: str, T: np.ndarray, qpos: np.ndarray, max_iterations: int) -> IkResult:
         self.configuration.update(qpos)
@@ -268,7 +319,7 @@ class ArmIK:
             qpos_posture: The posture task's target (nq,), the solve's start [rad].
         """
         self.configuration.update(qpos)
-        task = self._tasks[self._check(arm)]
+        task = self._tasks[self.check_arm(arm)]
         task.set_target(mink.SE3.from_matrix(T_world_target))
         self._posture.set_target(qpos_posture)
         return solve_ik_velocity(self.configuration, [task, self._posture], IK_DT, IK_DAMPING,
@@ -298,7 +349,7 @@ class ArmIK:
         Returns:
             ``(q, lead_position_error [m], closure_error [m])`` with ``q`` arm -> (7,).
         """
-        self._check(lead)
+        self.check_arm(lead)
         other = "left" if lead == "right" else "right"
         qpos = self.home.copy()
         for arm in (lead, other):
@@ -334,7 +385,12 @@ class ArmIK:
         return q, float(np.linalg.norm(e_lead[:3])), float(np.linalg.norm(e_pair[:3]))
 
     @staticmethod
-    def _check(arm: str) -> str:
+    def check_arm(arm: str) -> str:
+        """``arm`` if it is one of Baxter's arms.
+
+        Raises:
+            UnknownNameError: Otherwise.
+        """
         if arm not in names.ARMS:
             raise unknown_name("arm", arm, names.ARMS)
         return arm

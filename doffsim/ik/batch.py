@@ -9,7 +9,7 @@ current solve (its own waypoint, iteration budget, stall window and
 posture target), and the iterations of all chains are one set of numpy
 operations.
 
-The iteration is ArmIK's (:meth:`doffsim.ik.ArmIK._solve`), term for term:
+The iteration is ArmIK's (:meth:`doffsim.ik.arm.ArmIK._solve`), term for term:
 mink's frame task (error ``e = log(T_tool⁻¹ T_target)``, Jacobian
 ``−Jl⁻¹(e) J_body`` with mink's small-angle thresholds, Levenberg-Marquardt
 weight ``|e|²``), the posture task toward the solve's start, ``IK_DAMPING``,
@@ -24,7 +24,7 @@ limit does (:meth:`BatchArmIK.collision_rows`), and a chain whose box
 optimum breaks one of its rows solves the QP with them (DAQP, as mink; over
 every degree of freedom when a pair involves the other arm). A pair with a
 gripper finger of the moving arm, or a chain whose other arm was moved by
-such a QP, takes ArmIK's own mink step (:meth:`doffsim.ik.ArmIK.velocity`).
+such a QP, takes ArmIK's own mink step (:meth:`doffsim.ik.arm.ArmIK.velocity`).
 
 So each chain follows ArmIK's iterates up to rounding, and up to where DAQP's
 path to a tolerance-feasible point and block pivoting's differ (rare; by
@@ -46,20 +46,17 @@ from scipy.spatial.transform import Rotation
 
 from doffsim.errors import ModelError
 from doffsim.geometry import quat_to_matrix
-from doffsim.ik.arm import _BATCH_SOLVES as _FIRST
 from doffsim.ik.arm import (
     IK_DAMPING,
     IK_DT,
     POSITION_TOLERANCE,
     ROTATION_TOLERANCE,
-    SOLVE_CACHE_SIZE,
     STALL_PROGRESS,
     STALL_ROTATION_WEIGHT,
     STALL_WINDOW,
     ArmIK,
 )
 from doffsim.ik.box_qp import solve_box_qp
-from doffsim.ik.clearance import ClearanceBound
 from doffsim.robot import names
 from doffsim.scene.handle import descends
 
@@ -160,20 +157,6 @@ def _ljacinv_se3(e: np.ndarray) -> np.ndarray:
     return out
 
 
-_CLEARANCE: dict[tuple, ClearanceBound] = {}
-
-
-def _clearance(ik: ArmIK, arm: str, bodies: list[int]) -> ClearanceBound:
-    """The collision pair culling of one arm of an ArmIK's model (built once per tools and arm)."""
-    key = (ik._key, arm)
-    if key not in _CLEARANCE:
-        limit = ik._limits[1]
-        _CLEARANCE[key] = ClearanceBound(
-            ik.model, ik.home, bodies, [(int(a), int(b)) for a, b in limit.geom_id_pairs],
-            limit.collision_detection_distance)
-    return _CLEARANCE[key]
-
-
 class BatchArmIK:
     """ArmIK's single-arm solves, batched over targets (the other arm at home).
 
@@ -191,7 +174,7 @@ class BatchArmIK:
     """
 
     def __init__(self, ik: ArmIK, arm: str) -> None:
-        ik._check(arm)
+        ik.check_arm(arm)
         self.ik, self.arm = ik, arm
         model = ik.model
         root = model.body(f"{arm}_upper_shoulder").id
@@ -233,8 +216,8 @@ class BatchArmIK:
         self._site_body = slot[int(model.site_bodyid[site])]
         self._site_pos = model.site_pos[site].copy()
         self._site_R = quat_to_matrix(model.site_quat[site])
-        self._box, self._collision = ik._limits
-        self.clearance = _clearance(ik, arm, bodies)
+        self._box, self._collision = ik.joint_limit, ik.collision_limit
+        self.clearance = ik.clearance_bound(arm)
         # For collision_rows: the other geoms at home, the moving ones written per configuration.
         self._scratch = data
         clearance = self.clearance
@@ -462,11 +445,11 @@ class BatchArmIK:
         # First waypoints solved before (the transfer and support pipelines
         # search the same stances for the same grasp pose): their known end.
         known = np.full(m, -1, dtype=np.int8)  # -1 unknown, 0 failed, 1 converged
-        keys = [(ik._key, self.arm, T[k, 0].tobytes(), int(first_iterations)) for k in range(m)]
+        keys = [(self.arm, T[k, 0].tobytes(), int(first_iterations)) for k in range(m)]
         for k, key in enumerate(keys):
-            if key in _FIRST:
-                _FIRST.move_to_end(key)
-                q[k], known[k], used[k] = _FIRST[key]
+            hit = ik.batch_solves.get(key)
+            if hit is not None:
+                q[k], known[k], used[k] = hit
         while active.any():
             A = np.flatnonzero(active)
             R_body, p_body, axes, anchors = self.frames(q[A])
@@ -498,9 +481,7 @@ class BatchArmIK:
                 first[start] = used[start]
                 for j in np.flatnonzero((waypoint[f] == 0) & (known[f] < 0)).tolist():
                     k = int(f[j])
-                    _FIRST[keys[k]] = (q[k].copy(), int(ended[j]), int(used[k]))
-                    if len(_FIRST) > SOLVE_CACHE_SIZE:
-                        _FIRST.popitem(last=False)
+                    ik.batch_solves.put(keys[k], (q[k].copy(), int(ended[j]), int(used[k])))
                 known[f] = -1
                 Q[f, waypoint[f]] = q[f]
                 PE[f, waypoint[f]], RE[f, waypoint[f]] = pos[ends], rot[ends]

@@ -2,7 +2,7 @@
 
 The stance search (:mod:`doffsim.ik.stance_search`, thesis eq. 5.10) asks, for
 tens of thousands of tool poses, "can this arm put its tool here?". Exact IK
-(:class:`doffsim.ik.ArmIK`) answers in 0.1–0.3 s per pose; this map answers
+(:class:`doffsim.ik.arm.ArmIK`) answers in 0.1–0.3 s per pose; this map answers
 in microseconds, and is built so that it (practically) never says "no" where
 exact IK would say "yes". The search then runs exact IK only for the stances
 the map lets through.
@@ -66,19 +66,19 @@ import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from types import MappingProxyType
 from typing import NamedTuple
 
 import mujoco
 import numpy as np
 from scipy import ndimage
 
+from doffsim import geometry
 from doffsim.errors import InvalidValueError, ModelError, unknown_name
 from doffsim.geometry import quat_to_matrix
 from doffsim.paths import cache_dir
 from doffsim.robot import names
 from doffsim.robot.baxter import check_tools, load_baxter_spec
-from doffsim.validation import real_array
+from doffsim.validation import FrozenMap, real_array
 
 #: Bumped whenever the map's construction changes (invalidates cached files).
 MAP_VERSION = 1
@@ -275,10 +275,7 @@ class ArmKinematics:
 
 
 def _body_pose(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = data.xmat[body].reshape(3, 3)
-    T[:3, 3] = data.xpos[body]
-    return T
+    return geometry.from_pos_mat(data.xpos[body], data.xmat[body])
 
 
 def arm_kinematics(model: mujoco.MjModel, arm: str, tool: str = "gripper") -> ArmKinematics:
@@ -331,9 +328,7 @@ def arm_kinematics(model: mujoco.MjModel, arm: str, tool: str = "gripper") -> Ar
         raise ModelError(f"the chain of {names.tool_site(arm)!r} lacks some of {joint_names}")
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
-    T_world_base = np.eye(4)
-    T_world_base[:3, :3] = data.site_xmat[base].reshape(3, 3)
-    T_world_base[:3, 3] = data.site_xpos[base]
+    T_world_base = geometry.from_pos_mat(data.site_xpos[base], data.site_xmat[base])
     ids = np.array(joint_ids)
     return ArmKinematics(
         arm=arm,
@@ -355,12 +350,12 @@ def arm_kinematics(model: mujoco.MjModel, arm: str, tool: str = "gripper") -> Ar
 def robot_kinematics(tools: Mapping[str, str] | None = None) -> Mapping[str, ArmKinematics]:
     """:class:`ArmKinematics` of both arms of the robot-only model with these tools.
 
-    The model is the one :class:`doffsim.ik.ArmIK` solves on (its world frame
+    The model is the one :class:`doffsim.ik.arm.ArmIK` solves on (its world frame
     is the scene's).
     """
     chosen = check_tools(tools)
     model = load_baxter_spec(chosen).compile()
-    return MappingProxyType({arm: arm_kinematics(model, arm, chosen[arm]) for arm in names.ARMS})
+    return FrozenMap({arm: arm_kinematics(model, arm, chosen[arm]) for arm in names.ARMS})
 
 
 # --------------------------------------------------------------------------
@@ -506,10 +501,6 @@ def _build_arm(
     return ArmReach(origin=origin, occupancy=occupancy, raw_cells=raw)
 
 
-#: Maps already loaded in this process, by cache file (unpacking one takes ~0.3 s).
-_LOADED: dict[Path, ArmReach] = {}
-
-
 def _cache_path(kin: ArmKinematics, settings: ReachabilitySettings) -> Path:
     key = hashlib.sha256(f"v{MAP_VERSION}/{kin.digest()}/{settings!r}".encode()).hexdigest()[:24]
     return cache_dir() / "reachability" / f"{kin.arm}-{kin.tool}-{key}.npz"
@@ -562,7 +553,9 @@ def build_reachability_map(
         tools: Tool per arm (``"gripper"``/``"suction"``), as in the scene.
         settings: Sampling and binning (:data:`DEFAULT_SETTINGS`).
         arms: The arms to map.
-        cache: Read and write ``cache_dir()/reachability/``.
+        cache: Read and write ``cache_dir()/reachability/`` (each call reads the
+            file, ~0.1 s per arm; a run keeps its maps in its
+            :class:`doffsim.context.RunContext`).
 
     Raises:
         InvalidValueError: For bad settings.
@@ -579,19 +572,17 @@ def build_reachability_map(
     for arm in dict.fromkeys(arms):
         kin = kinematics[arm]
         path = _cache_path(kin, settings)
-        reach = (_LOADED.get(path) or _load(path, settings.directions)) if cache else None
+        reach = _load(path, settings.directions) if cache else None
         if reach is None:
             reach = _build_arm(kin, settings, directions)
             if cache:
                 _save(path, reach)
-        if cache:
-            _LOADED[path] = reach  # read-only arrays: safe to share within the process
         out[arm] = reach
     directions.setflags(write=False)
     return ReachabilityMap(
         settings=settings,
-        tools=MappingProxyType({arm: chosen[arm] for arm in out}),
+        tools=FrozenMap({arm: chosen[arm] for arm in out}),
         directions=directions,
         T_world_base=kinematics[names.ARMS[0]].T_world_base.copy(),
-        arms=MappingProxyType(out),
+        arms=FrozenMap(out),
     )

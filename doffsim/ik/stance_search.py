@@ -27,7 +27,7 @@ Build (:func:`transfer_targets`, :class:`StanceGrid`,
    stances at which some waypoint lies in a cell no joint sample reached
    (it is dilated to be conservative: it lets through what exact IK might
    solve, and rejects what it cannot).
-4. **Exact IK** (:class:`doffsim.ik.ArmIK`: mink, joint, velocity and
+4. **Exact IK** (:class:`doffsim.ik.arm.ArmIK`: mink, joint, velocity and
    self-collision limits, 1 mm / 0.01 rad) on the survivors: the first
    waypoint from Baxter's home pose, each next one warm-started from the
    previous solution; a stance fails at its first waypoint without a
@@ -68,7 +68,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
 from typing import NamedTuple
 
 import numpy as np
@@ -88,7 +87,7 @@ from doffsim.ik.stance_targets import _check_targets, world_targets
 from doffsim.metrics.manipulability import manipulability_sum
 from doffsim.robot.baxter import check_tools
 from doffsim.stance import DEMO_STANCE, Stance
-from doffsim.validation import frozen
+from doffsim.validation import FrozenMap, frozen
 
 FEASIBLE = "feasible"
 CLOSEST_FIT = "closest_fit"
@@ -408,7 +407,7 @@ def _search(
             first_failure[s] = failed[0]
             continue
         status[s] = FEASIBLE
-        trajectories[int(s)] = MappingProxyType(
+        trajectories[int(s)] = FrozenMap(
             {
                 arm: ArmTrajectory(*(frozen(a) for a in (c.q, c.position_error, c.rotation_error)))
                 for arm, c in chains.items()
@@ -452,7 +451,7 @@ def _search(
                     for arm, r in results.items()
                 }
                 status[s] = CLOSEST_FIT
-                trajectories[s] = MappingProxyType(per_arm)
+                trajectories[s] = FrozenMap(per_arm)
                 pos_err[s] = max(float(t.position_error.max()) for t in per_arm.values())
                 rot_err[s] = max(float(t.rotation_error.max()) for t in per_arm.values())
                 score[s] = sum(_mean_manipulability(kin[arm], per_arm[arm].q) for arm in arms)
@@ -472,7 +471,7 @@ def _search(
         position_error=pos_err,
         rotation_error=rot_err,
         score=score,
-        trajectories=MappingProxyType(dict(sorted(trajectories.items()))),
+        trajectories=FrozenMap(dict(sorted(trajectories.items()))),
         chosen=chosen,
         ik_solves=solver.solves,
         ik_iterations=solver.iterations,

@@ -8,7 +8,6 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from types import MappingProxyType
 
 import mujoco
 import numpy as np
@@ -18,32 +17,24 @@ from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.ik.stance_grid import StanceGrid
 from doffsim.process.processed import ProcessedSegment
 from doffsim.robot import names
-from doffsim.scene.handle import PPE_PREFIX, SceneHandle
+from doffsim.scene.handle import SceneHandle
+from doffsim.scene.names import PPE_PREFIX
 from doffsim.scene.tasks import ROBOT_GRASP_SITES
 from doffsim.stance import Stance, stance_to_world
-from doffsim.validation import real_array
+from doffsim.validation import FrozenMap, real_array
 
 
 def _site_pose(model: mujoco.MjModel, site: int) -> np.ndarray:
-    T = np.eye(4)
-    R = np.zeros(9)
-    mujoco.mju_quat2Mat(R, model.site_quat[site])
-    T[:3, :3] = R.reshape(3, 3)
-    T[:3, 3] = model.site_pos[site]
-    return T
+    """T_body_site (4, 4), its rotation as MuJoCo computes it."""
+    R = geometry.quat_to_matrix(model.site_quat[site])
+    return geometry.from_pos_mat(model.site_pos[site], R)
 
 
 def _body_poses(model: mujoco.MjModel, qpos: np.ndarray, bodies: Sequence[int]) -> list[np.ndarray]:
     data = mujoco.MjData(model)
     data.qpos[:] = qpos
     mujoco.mj_kinematics(model, data)
-    out = []
-    for b in bodies:
-        T = np.eye(4)
-        T[:3, :3] = data.xmat[b].reshape(3, 3)
-        T[:3, 3] = data.xpos[b]
-        out.append(T)
-    return out
+    return [geometry.from_pos_mat(data.xpos[b], data.xmat[b]) for b in bodies]
 
 
 def transfer_targets(
@@ -126,7 +117,7 @@ def transfer_targets(
         targets = T_stance_world @ T_transfer @ T_part_site
         targets.setflags(write=False)
         out[arm] = targets
-    return MappingProxyType(out)
+    return FrozenMap(out)
 
 
 def resample_waypoints(targets: Mapping[str, np.ndarray], n: int) -> Mapping[str, np.ndarray]:
@@ -144,7 +135,7 @@ def resample_waypoints(targets: Mapping[str, np.ndarray], n: int) -> Mapping[str
         a = T[k, idx].copy()
         a.setflags(write=False)
         out[arm] = a
-    return MappingProxyType(out)
+    return FrozenMap(out)
 
 
 def _check_targets(targets: Mapping[str, np.ndarray]) -> tuple[tuple[str, ...], np.ndarray]:
@@ -189,6 +180,6 @@ def world_targets(targets: Mapping[str, np.ndarray], grid: StanceGrid) -> Mappin
     """
     arms, T = _check_targets(targets)
     S = np.array([stance_to_world(Stance(*s)) for s in grid.stances])
-    return MappingProxyType(
+    return FrozenMap(
         {arm: np.einsum("mij,njk->mnik", S, T[k]) for k, arm in enumerate(arms)}
     )

@@ -57,7 +57,7 @@ from doffsim.metrics.manipulability import manipulability
 from doffsim.validation import real_array
 
 if TYPE_CHECKING:
-    from doffsim.scene.build import ArmIds, SceneHandle
+    from doffsim.scene.handle import ArmIds, SceneHandle
 
 EFFORT_METHODS = ("reba", "rula")
 """Accepted values of ``method`` of the effort wrappers."""

@@ -38,14 +38,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 from typing import NamedTuple
 
 import numpy as np
 
 from doffsim.errors import InvalidValueError
 from doffsim.optimize.spline import OffsetSpline
-from doffsim.validation import real_array, real_scalar
+from doffsim.validation import FrozenMap, real_array, real_scalar
 
 #: Name of the problem's own bound penalty term (only with ``bound_weight > 0``).
 BOUND_TERM = "bound_excess"
@@ -253,7 +252,7 @@ class ShootingProblem:
                 )
                 total += weight * value
         total[~np.isfinite(total)] = np.inf
-        return CostTerms(total, MappingProxyType(terms))
+        return CostTerms(total, FrozenMap(terms))
 
 
 def _per_dim(name: str, value: object, dim: int, default: float) -> np.ndarray:
@@ -366,7 +365,7 @@ def build_problem(
             raise InvalidValueError(
                 f"weights must be a non-empty mapping name -> weight; got {weights!r}"
             )
-        weights = MappingProxyType(
+        weights = FrozenMap(
             {
                 str(k): real_scalar(f"weight of {k!r}", v, "a finite number >= 0", minimum=0.0)
                 for k, v in weights.items()

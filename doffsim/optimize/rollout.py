@@ -42,13 +42,13 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from types import MappingProxyType
 
 import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
 from doffsim.errors import InvalidValueError, ModelError
+from doffsim.validation import FrozenMap
 
 FULLPHYSICS = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
 
@@ -156,7 +156,7 @@ class RolloutEvaluator:
             slices[name] = slice(start, start + size)
             start += size
         assert start == self.nstate
-        self.state_slices: Mapping[str, slice] = MappingProxyType(slices)
+        self.state_slices: Mapping[str, slice] = FrozenMap(slices)
         self._data = [mujoco.MjData(model) for _ in range(max(1, self.nthread))]
         self._rollout: mj_rollout.Rollout | None = mj_rollout.Rollout(nthread=self.nthread)
         self._buffers: dict[tuple[int, int], tuple[list, np.ndarray, np.ndarray]] = {}

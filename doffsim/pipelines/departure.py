@@ -31,7 +31,7 @@ import numpy as np
 from doffsim import geometry
 from doffsim.errors import InvalidValueError
 from doffsim.pipelines.capsules import Capsules, geom_capsules, nearest_capsule_distance_within
-from doffsim.scene.handle import HUMAN_PREFIX
+from doffsim.scene.names import HUMAN_PREFIX
 
 #: Clearance the carried item keeps from the person [m] (a doffsim choice:
 #: the fabric's sway and the servos' lag on the way to the bin).

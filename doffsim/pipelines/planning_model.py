@@ -18,18 +18,21 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
 
 import mujoco
 import numpy as np
 
-from doffsim.human import names as human_names
+from doffsim import geometry
+from doffsim.context import RunContext, context_or_new
+from doffsim.errors import InvalidValueError
 from doffsim.pipelines.capsules import Capsules, geom_capsules
 from doffsim.robot import names as robot_names
-from doffsim.scene.build import build_scene, build_scene_spec
+from doffsim.scene.build import build_scene_spec
 from doffsim.scene.grasp import grasp
-from doffsim.scene.handle import HUMAN_PREFIX, PPE_PREFIX, descends
+from doffsim.scene.handle import descends
+from doffsim.scene.names import BIN_PREFIX, HUMAN_PREFIX, PERSON_BIN, PPE_PREFIX, ROBOT_BIN
 from doffsim.stance import Stance
+from doffsim.validation import FrozenMap
 
 #: Planning step [s]: half the demonstration's frame period (50 Hz frames,
 #: two steps each). Baxter's stiff servos go unstable at 20 ms.
@@ -56,7 +59,7 @@ class PlanningModel:
         arm_actuators: Arm -> its 7 servos.
         tool_sites: Arm -> tool site id.
         human_qpos: qpos addresses of the person's 28 joints (empty if frozen).
-        human_actuators: The person's servos, ``names.JOINTS`` order (empty if frozen).
+        human_actuators: The person's servos, in joint order (empty if frozen).
         human_bodies: Human body name (unprefixed) -> body id.
         face_sites: Face point site ids (13,).
         hand_sites: Hand point site ids, both hands (10,).
@@ -191,12 +194,8 @@ def _carry_item(spec: mujoco.MjSpec, model0: mujoco.MjModel, data0: mujoco.MjDat
     part_body = int(model0.site_bodyid[site])
     root_body = int(handle0.ppe_item.bodies[0])
     tool_body = int(model0.body(handle0.graspers[f"robot/{lead}"].body).id)
-    T_tool = np.eye(4)
-    T_tool[:3, :3] = data0.xmat[tool_body].reshape(3, 3)
-    T_tool[:3, 3] = data0.xpos[tool_body]
-    T_root = np.eye(4)
-    T_root[:3, :3] = data0.xmat[root_body].reshape(3, 3)
-    T_root[:3, 3] = data0.xpos[root_body]
+    T_tool = geometry.from_pos_mat(data0.xpos[tool_body], data0.xmat[tool_body])
+    T_root = geometry.from_pos_mat(data0.xpos[root_body], data0.xmat[root_body])
     T_rel = np.linalg.inv(T_tool) @ T_root
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(T_rel[:3, :3]).ravel())
@@ -240,11 +239,12 @@ def build_planning_model(
     q_robot0: Mapping[str, np.ndarray],
     q_human0: np.ndarray,
     moving: str,
+    context: RunContext | None = None,
 ) -> PlanningModel:
     """Builds the planner's model for one subject, stance and item.
 
     Args:
-        subject: The subject (Anthropometry or name).
+        subject: The subject's Anthropometry.
         stance: Where the person stands.
         ppe: The worn item.
         tools: Tool per arm.
@@ -253,10 +253,12 @@ def build_planning_model(
         q_human0: The person's 28 joint values at the start.
         moving: ``"robot"`` (transfer: the person holds still) or
             ``"human"`` (support: the robot holds the item still).
+        context: The run's scenes and fitted item (default a fresh one).
     """
     if moving not in ("robot", "human"):
-        raise ValueError(f"moving must be 'robot' or 'human', got {moving!r}")
-    model0, handle0 = build_scene(subject, stance, ppe=ppe, tools=tools)
+        raise InvalidValueError(f"moving must be 'robot' or 'human', got {moving!r}")
+    context = context_or_new(context)
+    model0, handle0 = context.scene(subject, stance, ppe=ppe, tools=tools)
     # The full scene at the initial configuration, for the static capsules.
     data0 = mujoco.MjData(model0)
     data0.qpos[:] = handle0.home_qpos
@@ -273,7 +275,7 @@ def build_planning_model(
                 if model0.geom_group[g] == 3 and test(model0.body(model0.geom_bodyid[g]).name)]
 
     def is_robot(name: str) -> bool:
-        return not name.startswith((HUMAN_PREFIX, PPE_PREFIX, "bin/")) and name != "world"
+        return not name.startswith((HUMAN_PREFIX, PPE_PREFIX, BIN_PREFIX)) and name != "world"
 
     robot_geoms = collision_geoms(lambda n: is_robot(n) and any(k in n for k in _DISTAL))
     human_geoms = collision_geoms(lambda n: n.startswith(HUMAN_PREFIX))
@@ -288,7 +290,8 @@ def build_planning_model(
         static["robot"] = geom_capsules(model0, data0, robot_geoms)
         static["item"] = geom_capsules(model0, data0, item_geoms)
 
-    spec = build_scene_spec(subject, stance, ppe=ppe, tools=tools)
+    spec = build_scene_spec(subject, stance, ppe=ppe, tools=tools,
+                            design=context.ppe_design(ppe, subject))
     spec_geoms = list(spec.geoms)  # same order as the compiled geoms
     recorded = robot_geoms + item_geoms if moving == "robot" else human_geoms
     names = {}
@@ -299,16 +302,16 @@ def build_planning_model(
     # Take out what holds still.
     if moving == "robot":
         gone = {model0.body(b).name for b in range(model0.nbody)
-                if model0.body(b).name.startswith((HUMAN_PREFIX, "bin/"))}
+                if model0.body(b).name.startswith((HUMAN_PREFIX, BIN_PREFIX))}
         gone_joints = {model0.joint(j).name for j in range(model0.njnt)
                        if model0.joint(j).name.startswith(HUMAN_PREFIX)}
-        roots = [HUMAN_PREFIX + "human", "bin/person", "bin/robot"]
+        roots = [HUMAN_PREFIX + "human", PERSON_BIN, ROBOT_BIN]
     else:
         gone = {model0.body(b).name for b in range(model0.nbody)
-                if is_robot(model0.body(b).name) or model0.body(b).name.startswith("bin/")}
+                if is_robot(model0.body(b).name) or model0.body(b).name.startswith(BIN_PREFIX)}
         gone_joints = {model0.joint(j).name for j in range(model0.njnt)
                        if is_robot(model0.body(model0.jnt_bodyid[j]).name)}
-        roots = ["base", "bin/person", "bin/robot"]
+        roots = ["base", PERSON_BIN, ROBOT_BIN]
     _delete_subtree_refs(spec, gone, gone_joints)
     for root in roots:
         body = spec.body(root)
@@ -374,7 +377,8 @@ def build_planning_model(
     joint, act = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_ACTUATOR
     site = mujoco.mjtObj.mjOBJ_SITE
     arm_joints = {a: ids(joint, list(robot_names.arm_joints(a))) for a in handle0.arms}
-    human_joints = ids(joint, [HUMAN_PREFIX + n for n in human_names.JOINTS])
+    person = handle0.human  # the person's names, in the full scene's order
+    human_joints = ids(joint, [HUMAN_PREFIX + n for n in person.joint_names])
     data = mujoco.MjData(model)
     # Every joint left starts as in the full scene's initial configuration.
     for j in range(model.njnt):
@@ -384,7 +388,7 @@ def build_planning_model(
             model0.jnt_qposadr[j0]: model0.jnt_qposadr[j0] + n]
     for a in range(model.nu):
         data.ctrl[a] = handle0.home_ctrl[model0.actuator(model.actuator(a).name).id]
-    human_acts = ids(act, [HUMAN_PREFIX + n for n in human_names.JOINTS])
+    human_acts = ids(act, [HUMAN_PREFIX + n for n in person.joint_names])
     if len(human_acts):
         data.ctrl[human_acts] = q_human0
     arm_acts = {a: ids(act, list(robot_names.arm_joints(a))) for a in handle0.arms}
@@ -400,27 +404,27 @@ def build_planning_model(
         model=model,
         state0=state,
         ctrl0=data.ctrl.copy(),
-        sensors=MappingProxyType(_sensor_slices(model)),
-        arm_qpos=MappingProxyType({a: model.jnt_qposadr[j] if len(j) else j
+        sensors=FrozenMap(_sensor_slices(model)),
+        arm_qpos=FrozenMap({a: model.jnt_qposadr[j] if len(j) else j
                                    for a, j in arm_joints.items()}),
-        arm_dofs=MappingProxyType({a: model.jnt_dofadr[j] if len(j) else j
+        arm_dofs=FrozenMap({a: model.jnt_dofadr[j] if len(j) else j
                                    for a, j in arm_joints.items()}),
-        arm_actuators=MappingProxyType(arm_acts),
-        tool_sites=MappingProxyType({a: int(model.site(n).id) for a, n in tool_names.items()}
+        arm_actuators=FrozenMap(arm_acts),
+        tool_sites=FrozenMap({a: int(model.site(n).id) for a, n in tool_names.items()}
                                     if keep_robot else {}),
         human_qpos=model.jnt_qposadr[human_joints] if len(human_joints) else human_joints,
         human_actuators=human_acts,
-        human_bodies=MappingProxyType({n: int(model.body(HUMAN_PREFIX + n).id)
-                                       for n in human_names.BODIES} if not keep_robot else {}),
-        face_sites=ids(site, [HUMAN_PREFIX + n for n in human_names.FACE_POINTS]),
-        hand_sites=ids(site, [HUMAN_PREFIX + n for side in human_names.SIDES
-                              for n in human_names.hand_points(side)]),
+        human_bodies=FrozenMap({n: int(model.body(HUMAN_PREFIX + n).id)
+                                for n in person.bodies} if not keep_robot else {}),
+        face_sites=ids(site, [model0.site(s).name for s in person.face_sites]),
+        hand_sites=ids(site, [model0.site(s).name for side in person.hand_sites.values()
+                              for s in side]),
         robot_geoms=tuple(geom_ids[g] for g in robot_geoms) if keep_robot else (),
         human_geoms=tuple(geom_ids[g] for g in human_geoms) if not keep_robot else (),
         item_geoms=tuple(geom_ids[g] for g in item_geoms) if keep_robot else (),
-        held=MappingProxyType(dict(held)),
+        held=FrozenMap(dict(held)),
         moving=moving,
-        static=MappingProxyType(static),
+        static=FrozenMap(static),
     )
 
 

@@ -28,8 +28,13 @@ File layout:
     doffsim's, in its order;
   - ``events``: list of ``{"time", "grasper", "site", "part", "action"}``
     (as demonstrations' ``grasp_events``), times [s] on the plan's clock;
-  - ``costs``, ``scores``, ``safety``, ``checks``: objects of finite numbers
-    (see :class:`~doffsim.plan.Plan` for their fields and units);
+  - ``costs``: object of finite numbers, the optimiser's terms by name;
+    ``scores``, ``safety``, ``checks``: objects of finite numbers, the
+    typed results of :mod:`doffsim.plan.scores` by their file names
+    (``"lambda"``, ``"E_reba"``, ``"E_rula"``, ``"MS"``, ``"S"``,
+    ``"duration"``; ``"min_clearance:<region>"``, ``"peak_force:<region>"``,
+    ``"max_tool_speed_near_head"``, ``"safe"``; ``"off_body"``,
+    ``"robot_penetration"``, ...), empty before execution;
   - ``feasible``: ``true`` or ``false``;
   - ``opened_ties``: list of tie names released before the execution starts
     (optional; absent in files of older doffsims: none);
@@ -64,13 +69,20 @@ from typing import Any
 import numpy as np
 
 from doffsim import npzio
-from doffsim.demo.types import GRASP_ACTIONS, GraspEvent
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.human.names import JOINTS
 from doffsim.npzio import HEADER_ENTRY, Header
 from doffsim.plan.plan import ROBOT_JOINTS, Plan
+from doffsim.plan.scores import (
+    checks_from_numbers,
+    checks_to_numbers,
+    safety_from_numbers,
+    safety_to_numbers,
+    scores_from_numbers,
+    scores_to_numbers,
+)
 from doffsim.ppe import PPE_ITEMS
-from doffsim.scene.grasp import GRASPERS
+from doffsim.scene.grasp import GRASP_ACTIONS, GRASPERS, GraspEvent
 from doffsim.stance import Stance
 
 SCHEMA = "doffsim.plan"
@@ -114,8 +126,8 @@ def save_plan(plan: Plan, path: str | os.PathLike[str]) -> Path:
         _check_names(plan.task, plan.events)
     except DoffsimError as exc:
         raise InvalidValueError(f"cannot save the plan to {path}: {exc}") from exc
-    for name in NUMBER_FIELDS:
-        for key, value in getattr(plan, name).items():
+    for name, numbers in _numbers(plan).items():
+        for key, value in numbers.items():
             if not math.isfinite(value):
                 raise InvalidValueError(
                     f"cannot save the plan to {path}: {name}[{key!r}] is {value}; a plan file "
@@ -147,7 +159,7 @@ def plan_header(plan: Plan) -> dict[str, Any]:
         "joint_names": list(JOINTS),
         "robot_joint_names": list(ROBOT_JOINTS),
         "events": [{**e._asdict(), "time": float(e.time)} for e in plan.events],
-        **{name: dict(getattr(plan, name)) for name in NUMBER_FIELDS},
+        **_numbers(plan),
         "feasible": plan.feasible,
         "opened_ties": list(plan.opened_ties),
         "units": dict(UNITS),
@@ -220,6 +232,12 @@ def _plan_fields(
         GraspEvent(*e) for e in h.events(header, "events", GraspEvent._fields, finite_times=True)
     )
     numbers = {name: h.number_map(header, name, name) for name in NUMBER_FIELDS}
+    typed = {
+        "costs": numbers["costs"],
+        "scores": scores_from_numbers(numbers["scores"], f"{where}: header field 'scores'"),
+        "safety": safety_from_numbers(numbers["safety"], f"{where}: header field 'safety'"),
+        "checks": checks_from_numbers(numbers["checks"], f"{where}: header field 'checks'"),
+    }
     feasible = h.get(header, "feasible", bool, "feasible")
     opened_ties = tuple(h.strings(header, "opened_ties", "opened_ties")) if (
         "opened_ties" in header) else ()
@@ -240,11 +258,17 @@ def _plan_fields(
         human_qpos=arrays["human_qpos"],
         robot_qpos=arrays["robot_qpos"],
         events=events,
-        **numbers,
+        **typed,
         feasible=feasible,
         history=arrays["history"],
         opened_ties=opened_ties,
     )
+
+
+def _numbers(plan: Plan) -> dict[str, dict[str, float]]:
+    """The plan's ``costs`` and typed results as the file's objects of named numbers."""
+    return {"costs": dict(plan.costs), "scores": scores_to_numbers(plan.scores),
+            "safety": safety_to_numbers(plan.safety), "checks": checks_to_numbers(plan.checks)}
 
 
 def _check_names(task: object, events: Iterable[GraspEvent]) -> None:

@@ -11,18 +11,19 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 
 import numpy as np
 
-from doffsim.demo.types import GRASP_ACTIONS, GraspEvent, Subject
+from doffsim.demo.types import Subject
 from doffsim.errors import InvalidValueError, unknown_name
+from doffsim.execute.safety import SafetyReport
 from doffsim.human.names import JOINTS
+from doffsim.plan.scores import ExecutionChecks, Scores
 from doffsim.ppe import PPE_ITEMS
 from doffsim.robot import names as robot_names
-from doffsim.scene.grasp import GRASPERS
+from doffsim.scene.grasp import GRASP_ACTIONS, GRASPERS, GraspEvent
 from doffsim.stance import Stance
-from doffsim.validation import frozen64, real_array, real_scalar
+from doffsim.validation import FrozenMap, frozen64, real_array, real_scalar
 
 #: The two assistance variants of the thesis (§5): the robot pulls the PPE
 #: off a still person, or holds it still while the person moves out.
@@ -43,27 +44,26 @@ class Plan:
         variant: ``"transfer"`` or ``"support"``.
         subject: Who is assisted.
         stance: Where the person stands, in the robot base frame.
-        tools: Tool per robot arm (``doffsim.scene.TASK_TOOLS[task]``).
+        tools: Tool per robot arm (``doffsim.scene.tasks.TASK_TOOLS[task]``).
         segment: Index of the demonstration's manipulation segment planned.
         times: Frame times from 0 [s], strictly increasing, (n,).
         human_qpos: The person's joints per frame, ``JOINTS`` order, (n, 28) [rad; m].
         robot_qpos: Both arms' joints per frame, :data:`ROBOT_JOINTS` order,
             (n, 14) [rad]; an arm the plan does not use holds its home.
         events: Grasps and releases on the plan's clock (robot and person).
-        costs: The optimiser's cost terms (raw) and ``"total"``.
-        scores: Scores of the executed plan: ``"E_reba"``, ``"E_rula"``
-            [score·s], ``"lambda"`` [m·frame], ``"MS"``, ``"S"`` (eq. 5.19).
+        costs: The optimiser's cost terms (raw, by the pipeline's term names)
+            and ``"total"``.
+        scores: Scores of the executed plan (λ, E, MS, S); None before it is
+            executed (:func:`doffsim.evaluate.evaluated`).
         feasible: The planned path passed its pipeline's checks before
             execution (a stance where every waypoint is reachable, not a
             closest fit; within the IK tolerances and Baxter's joint speeds;
             the robot's paths clear of the person and of its own links, as
             each pipeline documents).
-        safety: The executed plan's safety report, flattened:
-            ``"min_clearance:<region>"`` [m], ``"peak_force:<region>"`` [N],
-            ``"max_tool_speed_near_head"`` [m/s], ``"safe"`` (1.0 or 0.0).
-        checks: Execution checks: ``"off_body"`` (1.0/0.0),
-            ``"robot_penetration"`` [m], ``"closure_position"`` [m],
-            ``"closure_rotation"`` [rad], ...
+        safety: The executed plan's safety report (ISO/TS 15066 per body
+            region); None before execution.
+        checks: What the execution achieved (item off, penetration,
+            closure...); None before execution.
         history: Best cost per optimiser iteration, (k,).
         opened_ties: The item's ties the person opened before the segment
             (the coverall's zipper): released when the execution starts.
@@ -79,11 +79,11 @@ class Plan:
     human_qpos: np.ndarray
     robot_qpos: np.ndarray
     events: tuple[GraspEvent, ...] = ()
-    costs: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
-    scores: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    costs: Mapping[str, float] = field(default_factory=lambda: FrozenMap({}))
+    scores: Scores | None = None
     feasible: bool = True
-    safety: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
-    checks: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    safety: SafetyReport | None = None
+    checks: ExecutionChecks | None = None
     history: np.ndarray = field(default_factory=lambda: np.zeros(0))
     opened_ties: tuple[str, ...] = ()
 
@@ -100,7 +100,7 @@ class Plan:
                 raise unknown_name("arm", arm, robot_names.ARMS)
             if tool not in robot_names.TOOLS:
                 raise unknown_name("tool", tool, robot_names.TOOLS)
-        object.__setattr__(self, "tools", MappingProxyType(dict(self.tools)))
+        object.__setattr__(self, "tools", FrozenMap(dict(self.tools)))
         if isinstance(self.segment, bool) or int(self.segment) != self.segment or self.segment < 0:
             raise InvalidValueError(f"segment must be an index >= 0; got {self.segment!r}")
         object.__setattr__(self, "segment", int(self.segment))
@@ -129,10 +129,15 @@ class Plan:
                 raise InvalidValueError(
                     f"event {e} lies outside the plan's times [{times[0]}, {times[-1]}] s")
         object.__setattr__(self, "events", events)
-        for name in ("costs", "scores", "safety", "checks"):
-            values = {str(k): real_scalar(f"{name}[{k!r}]", v, "a finite real number")
-                      for k, v in dict(getattr(self, name)).items()}
-            object.__setattr__(self, name, MappingProxyType(values))
+        costs = {str(k): real_scalar(f"costs[{k!r}]", v, "a finite real number")
+                 for k, v in dict(self.costs).items()}
+        object.__setattr__(self, "costs", FrozenMap(costs))
+        for name, kind in (("scores", Scores), ("safety", SafetyReport),
+                           ("checks", ExecutionChecks)):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, kind):
+                raise InvalidValueError(
+                    f"{name} must be a {kind.__name__} or None; got {type(value).__name__}")
         object.__setattr__(self, "feasible", bool(self.feasible))
         history = frozen64(real_array("history", self.history, "an array (k,) of costs"))
         if history.ndim != 1:
@@ -152,12 +157,19 @@ class Plan:
     @property
     def safe(self) -> bool:
         """No contact force above its ISO/TS 15066 limit (True before execution)."""
-        return self.safety.get("safe", 1.0) > 0.5
+        return self.safety is None or self.safety.safe
+
+    @property
+    def off_body(self) -> bool:
+        """The executed plan took the item off the person (False before execution)."""
+        return self.checks is not None and self.checks.off_body
 
     @property
     def score(self) -> float:
-        """S = E + λ + 1/MS of the executed plan (inf before it is scored)."""
-        return self.scores.get("S", float("inf"))
+        """S = E + λ + 1/MS of the executed plan (inf before it is scored, or without S)."""
+        if self.scores is None or self.scores.score is None:
+            return float("inf")
+        return self.scores.score
 
     @property
     def arms(self) -> tuple[str, ...]:

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
-import functools
 import importlib
 import importlib.util
 
 from doffsim.errors import InvalidValueError
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.ppe.item import Mount, PpeDesign, Tie
+from doffsim.scene.names import HUMAN_PREFIX
 
 #: The five items of the thesis' study, in its order (Table 7.2).
 PPE_ITEMS = ("apron", "faceshield", "goggles", "hood", "coverall")
@@ -31,10 +30,7 @@ def build_ppe(name: str, anthropometry: Anthropometry) -> PpeDesign:
         InvalidValueError: If ``name`` is not an item, or not built by this version.
     """
     _check_item(name)
-    design = _fitted(name, anthropometry)
-    # Attaching an item to a scene moves the bodies out of its spec: every
-    # caller gets its own copy of the cached one.
-    return dataclasses.replace(design, spec=design.spec.copy())
+    return getattr(importlib.import_module(_module(name)), f"build_{name}")(anthropometry)
 
 
 def _check_item(name: str) -> None:
@@ -47,26 +43,17 @@ def _check_item(name: str) -> None:
         )
 
 
-@functools.lru_cache(maxsize=32)
-def _fitted(name: str, anthropometry: Anthropometry) -> PpeDesign:
-    """The item fitted to a subject, once per process (fitting casts rays: up to a second)."""
-    return getattr(importlib.import_module(_module(name)), f"build_{name}")(anthropometry)
-
-
-def person_ties(name: str, anthropometry: Anthropometry) -> frozenset[str]:
+def person_ties(design: PpeDesign) -> frozenset[str]:
     """The item's ties that fasten it to the person (not those joining its own parts).
 
     An apron's neck loop and waist tie hold it on the body; a coverall's
     zipper and sleeve seams join its parts to each other, and releasing them
     does not take it off.
 
-    Raises:
-        InvalidValueError: As :func:`build_ppe`.
+    Args:
+        design: The item fitted to a subject (:func:`build_ppe`).
     """
-    _check_item(name)
-    return frozenset(
-        t.name for t in _fitted(name, anthropometry).ties if t.other_body.startswith("human/")
-    )
+    return frozenset(t.name for t in design.ties if t.other_body.startswith(HUMAN_PREFIX))
 
 
 __all__ = [

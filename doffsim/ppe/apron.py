@@ -54,7 +54,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from types import MappingProxyType
 from typing import NamedTuple
 
 import mujoco
@@ -66,6 +65,7 @@ from doffsim.human.anthropometry import Anthropometry
 from doffsim.ppe.fitting import HumanSurface
 from doffsim.ppe.item import PpeClasses, PpeDesign, Tie, new_item_spec, pose
 from doffsim.ppe.meshes import MeshPart, add_mesh_part, decompose
+from doffsim.validation import FrozenMap
 
 NAME = "apron"
 #: Bodies, top to bottom: the bib is the item's root.
@@ -720,8 +720,8 @@ def build_apron(anthropometry: Anthropometry, surface: HumanSurface | None = Non
         spec=spec,
         anchor="torso",
         T_anchor_item=fit.bib.T,
-        joint_qpos=MappingProxyType({CHEST_FOLD: 0.0, WAIST_FOLD: 0.0}),
-        grasp_sites=MappingProxyType(dict.fromkeys(NECK_SITES + WAIST_SITES, "gripper")),
+        joint_qpos=FrozenMap({CHEST_FOLD: 0.0, WAIST_FOLD: 0.0}),
+        grasp_sites=FrozenMap(dict.fromkeys(NECK_SITES + WAIST_SITES, "gripper")),
         ties=(
             Tie(
                 NECK_LOOP,

@@ -67,7 +67,6 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable
-from types import MappingProxyType
 from typing import NamedTuple
 
 import mujoco
@@ -79,6 +78,7 @@ from doffsim.human.anthropometry import Anthropometry
 from doffsim.ppe.fitting import HumanSurface
 from doffsim.ppe.item import Mount, PpeClasses, PpeDesign, Tie, box_inertia, new_item_spec, pose
 from doffsim.ppe.meshes import decompose
+from doffsim.validation import FrozenMap
 
 NAME = "coverall"
 SIDES = ("left", "right")
@@ -847,8 +847,8 @@ def build_coverall(anthropometry: Anthropometry, surface: HumanSurface | None = 
         spec=spec,
         anchor="torso",
         T_anchor_item=pose(shell.origin),
-        joint_qpos=MappingProxyType(joints),
-        grasp_sites=MappingProxyType(
+        joint_qpos=FrozenMap(joints),
+        grasp_sites=FrozenMap(
             {
                 "lapel_left": "gripper",
                 "lapel_right": "gripper",
@@ -929,8 +929,8 @@ class CoverallState(NamedTuple):
 
     zipper_closed: frozenset[str]
     sleeves_tied: frozenset[str]
-    sleeve_travel: MappingProxyType
-    leg_travel: MappingProxyType
+    sleeve_travel: FrozenMap
+    leg_travel: FrozenMap
 
     @property
     def zipper_open(self) -> bool:
@@ -966,10 +966,10 @@ def coverall_state(model: mujoco.MjModel, data: mujoco.MjData, handle) -> Covera
     return CoverallState(
         zipper_closed=frozenset(n for n in ZIPPER_TIES if data.eq_active[item.ties[n]]),
         sleeves_tied=frozenset(s for s in SIDES if data.eq_active[item.ties[f"sleeve_{s}"]]),
-        sleeve_travel=MappingProxyType(
+        sleeve_travel=FrozenMap(
             {s: _travel(model, data, item, f"{s}_sleeve_lower") for s in SIDES}
         ),
-        leg_travel=MappingProxyType(
+        leg_travel=FrozenMap(
             {s: _travel(model, data, item, f"{s}_leg_lower") for s in SIDES}
         ),
     )

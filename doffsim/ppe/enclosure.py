@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from doffsim.scene.handle import HUMAN_PREFIX
+from doffsim.scene.names import HUMAN_PREFIX
 
 #: Head body and its sites bounding the head's band (``doffsim.human.model``).
 HEAD_BODY, CROWN_SITE, MOUTH_SITE = "head", "vertex", "mouth"

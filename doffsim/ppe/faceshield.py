@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from types import MappingProxyType
 from typing import NamedTuple
 
 import mujoco
@@ -54,6 +53,7 @@ from doffsim.human.anthropometry import Anthropometry
 from doffsim.ppe.fitting import HumanSurface
 from doffsim.ppe.item import PpeClasses, PpeDesign, box_inertia, new_item_spec, pose
 from doffsim.ppe.meshes import MeshPart, add_mesh_part, curved_shell, decompose
+from doffsim.validation import FrozenMap
 
 NAME = "faceshield"
 VISOR_RGBA = (0.82, 0.92, 1.0, 0.3)
@@ -550,8 +550,8 @@ def build_faceshield(
         spec=spec,
         anchor="head",
         T_anchor_item=pose(fitted.origin),
-        joint_qpos=MappingProxyType({"strap_pitch": pitch, "strap_length": length}),
-        grasp_sites=MappingProxyType({"visor_lip": "suction", "headband_back": "hand"}),
+        joint_qpos=FrozenMap({"strap_pitch": pitch, "strap_length": length}),
+        grasp_sites=FrozenMap({"visor_lip": "suction", "headband_back": "hand"}),
         strap_joint="strap_length",
         notes=(
             f"visor {REF_SHAPE.height * fitted.s_z:.3f} m tall, {visor[0] * 1000:.0f} g; "

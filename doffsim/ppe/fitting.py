@@ -11,6 +11,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from doffsim import geometry
 from doffsim.errors import ModelError
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.model import build_human
@@ -33,11 +34,8 @@ class HumanSurface:
 
     def pose(self, body: str) -> np.ndarray:
         """T_world_body (4, 4) at the neutral posture."""
-        T = np.eye(4)
         b = self.data.body(body)
-        T[:3, :3] = b.xmat.reshape(3, 3)
-        T[:3, 3] = b.xpos
-        return T
+        return geometry.from_pos_mat(b.xpos, b.xmat)
 
     def site(self, name: str, body: str) -> np.ndarray:
         """Position of a human site in a body's frame [m]."""

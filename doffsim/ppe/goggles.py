@@ -24,7 +24,6 @@ height 55 mm at the mean head height; typical indirect-vent goggles weigh
 from __future__ import annotations
 
 import math
-from types import MappingProxyType
 
 import mujoco
 import numpy as np
@@ -33,6 +32,7 @@ from doffsim.human.anthropometry import Anthropometry
 from doffsim.ppe.fitting import HumanSurface
 from doffsim.ppe.item import PpeDesign, box_inertia, new_item_spec, pose
 from doffsim.ppe.meshes import add_mesh_part, curved_shell, decompose
+from doffsim.validation import FrozenMap
 
 NAME = "goggles"
 LENS_RGBA = (0.75, 0.9, 1.0, 0.45)
@@ -215,7 +215,7 @@ def build_goggles(anthropometry: Anthropometry, surface: HumanSurface | None = N
         spec=spec,
         anchor="head",
         T_anchor_item=pose(origin),
-        joint_qpos=MappingProxyType({"strap_pitch": pitch, "strap_length": length}),
-        grasp_sites=MappingProxyType({"strap_back": "hand", "frame_front": "suction"}),
+        joint_qpos=FrozenMap({"strap_pitch": pitch, "strap_length": length}),
+        grasp_sites=FrozenMap({"strap_back": "hand", "frame_front": "suction"}),
         strap_joint="strap_length",
     )

@@ -46,10 +46,8 @@ circumference, and the cape's pads against the shoulder breadth.
 
 from __future__ import annotations
 
-import functools
 import itertools
 import math
-from types import MappingProxyType
 from typing import NamedTuple
 
 import mujoco
@@ -61,11 +59,12 @@ from doffsim.human.anthropometry import Anthropometry
 from doffsim.ppe.fitting import HumanSurface
 from doffsim.ppe.item import PpeDesign, new_item_spec, pose
 from doffsim.ppe.meshes import MeshPart, add_mesh_part, decompose
+from doffsim.validation import FrozenMap
 
 NAME = "hood"
 CAPE = "cape"
 BALL = "cape_ball"
-SITES = MappingProxyType({"crown": "hand", "fringe_left": "gripper", "fringe_right": "gripper"})
+SITES = FrozenMap({"crown": "hand", "fringe_left": "gripper", "fringe_right": "gripper"})
 #: Light blue of SMS polypropylene surgical hoods; pads are collision only.
 FABRIC_RGBA = (0.50, 0.68, 0.86, 1.0)
 HEM_RGBA = (0.36, 0.52, 0.72, 1.0)
@@ -441,9 +440,12 @@ def cape_mesh(fine: bool = False) -> trimesh.Trimesh:
     return _shell(inner, keep)
 
 
-@functools.cache
 def _parts() -> tuple[MeshPart, MeshPart]:
-    """Dome and cape: fine meshes drawn, coarse ones decomposed by coacd (cached on disk)."""
+    """Dome and cape: fine meshes drawn, coarse ones decomposed by coacd (cached on disk).
+
+    Built anew for each fit (0.08 s once the hulls are on disk); a run keeps
+    the fitted hood (:meth:`doffsim.context.RunContext.ppe_design`).
+    """
     return (
         MeshPart(dome_mesh(fine=True), decompose(dome_mesh()).hulls),
         MeshPart(cape_mesh(fine=True), decompose(cape_mesh()).hulls),
@@ -574,12 +576,12 @@ def _site_frame(z_axis: np.ndarray, up: np.ndarray) -> list[float]:
     return [*np.cross(y, z), *y]
 
 
-def _add_dome(spec, classes, surface: HumanSurface, fit: _Fit, mass: float) -> mujoco.MjsBody:
+def _add_dome(spec, classes, surface: HumanSurface, fit: _Fit, mass: float,
+              part: MeshPart) -> mujoco.MjsBody:
     """The root body (frame at the cranium's centre): shell, pads, hem, crown site."""
     c, scale = fit.cranium.centre, fit.dome_scale
     dome = spec.worldbody.add_body(name=NAME)
     dome.add_freejoint(name=f"{NAME}_free")
-    part = _parts()[0]
     add_mesh_part(
         spec, dome, "dome", part, classes.visual, classes.collision, tuple(scale), rgba=FABRIC_RGBA
     )
@@ -669,7 +671,8 @@ def _shoulder_pads(surface: HumanSurface, y: float) -> list[tuple[np.ndarray, np
     return seats
 
 
-def _add_cape(spec, dome, classes, surface: HumanSurface, fit: _Fit, mass: float) -> None:
+def _add_cape(spec, dome, classes, surface: HumanSurface, fit: _Fit, mass: float,
+              part: MeshPart) -> None:
     """The cape: ball-jointed at the head joint, pads on the shoulders, hems, fringe sites."""
     c, scale = fit.cranium.centre, fit.cape_scale
     # Body frame at the head joint (the origin of the head frame).
@@ -690,7 +693,6 @@ def _add_cape(spec, dome, classes, surface: HumanSurface, fit: _Fit, mass: float
         frictionloss=BALL_FRICTION,
         damping=BALL_DAMPING,
     )
-    part = _parts()[1]
     pos = np.array([c[0], 0.0, 0.0])  # the mesh frame, under the cranium's centre
     add_mesh_part(
         spec,
@@ -763,17 +765,18 @@ def build_hood(anthropometry: Anthropometry, surface: HumanSurface | None = None
     surface = surface or HumanSurface(anthropometry)
     fit = _fit(anthropometry, surface)
     spec, classes = new_item_spec(NAME)
-    dome_area = _scaled(_parts()[0].visual, fit.dome_scale).area
-    cape_area = _scaled(_parts()[1].visual, fit.cape_scale).area
+    dome_part, cape_part = _parts()
+    dome_area = _scaled(dome_part.visual, fit.dome_scale).area
+    cape_area = _scaled(cape_part.visual, fit.cape_scale).area
     dome_mass = MASS * dome_area / (dome_area + cape_area)
-    dome = _add_dome(spec, classes, surface, fit, dome_mass)
-    _add_cape(spec, dome, classes, surface, fit, MASS - dome_mass)
+    dome = _add_dome(spec, classes, surface, fit, dome_mass, dome_part)
+    _add_cape(spec, dome, classes, surface, fit, MASS - dome_mass, cape_part)
     return PpeDesign(
         name=NAME,
         spec=spec,
         anchor="head",
         T_anchor_item=pose(fit.cranium.centre),
-        joint_qpos=MappingProxyType({}),
+        joint_qpos=FrozenMap({}),
         grasp_sites=SITES,
         notes=(
             "rigid hood: dome on the cranium (9 pads), cape on a slack slide and a ball "

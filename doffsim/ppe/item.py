@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from types import MappingProxyType
 from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from doffsim import contacts
+from doffsim.validation import FrozenMap
 
 #: Contact settings that kept worn items within 2 mm of the skin in MuJoCo 4
 #: (STACK_NOTES.md): stiff solref, hard solimp, no margin.
@@ -81,8 +81,8 @@ class PpeDesign:
     spec: mujoco.MjSpec
     anchor: str
     T_anchor_item: np.ndarray
-    joint_qpos: MappingProxyType
-    grasp_sites: MappingProxyType
+    joint_qpos: FrozenMap
+    grasp_sites: FrozenMap
     ties: tuple[Tie, ...] = ()
     strap_joint: str | None = None
     mounts: tuple[Mount, ...] = ()

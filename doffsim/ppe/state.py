@@ -16,7 +16,8 @@ import numpy as np
 
 from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.ppe.enclosure import BodyEnclosure
-from doffsim.scene.handle import HUMAN_PREFIX, PPE_PREFIX, SceneHandle
+from doffsim.scene.handle import SceneHandle
+from doffsim.scene.names import HUMAN_PREFIX, PPE_PREFIX
 
 #: A strap within this of its lower limit has collapsed [m].
 COLLAPSED_WITHIN = 0.005

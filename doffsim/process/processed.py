@@ -1,44 +1,10 @@
-"""Demonstration processing: what each manipulation phase tells the planners (thesis ch. 5, §6.0.2).
+"""One manipulation phase, processed: the :class:`ProcessedSegment` the pipelines take.
 
-For one :class:`~doffsim.segment.Segment` of a demonstration this computes:
-
-* the **target body part** ``b`` (eq. 5.6, as corrected in DESIGN.md): of all
-  the human's bodies except the grasping arms (hand, forearm *and* upper arm)
-  of the human graspers of the segment (a robot grasper excludes nothing;
-  DESIGN.md excludes the hand and forearm, but a two-handed grasp at the neck
-  carries the upper arms along with the part too, so they would win for the
-  same reason the hand would), the one whose origin has
-  the smallest cumulative distance to the PPE part's origin over the
-  *attached* frames of the segment, i.e. frames ``0 … changepoint``
-  (inclusive). Ties go to the body listed first in
-  :data:`doffsim.human.names.BODIES`. Body poses come from forward kinematics
-  of the demonstrated human joint values.
-* the PPE motion relative to ``b`` (eq. 5.7), ``T^b_ppe,i = (T^0_b,i)⁻¹ T^0_ppe,i``,
-  and the **goal state**, its last value;
-* the **neutral configuration** ``q_h0``: the human's joint values at the
-  segment's first frame;
-* the **purified motions** (eqs. 5.8, 5.9): transfer
-  ``T_transfer,i = T^0_b,0 T^b_ppe,i`` (the PPE's world pose if the body stayed
-  at its first pose) and support ``T_support,i = T^0_ppe,0 (T^b_ppe,i)⁻¹`` (the
-  body's world pose if the PPE stayed at its first pose);
-* the **removal/placement changepoint** (eq. 6.1): the first frame at which
-  the simulated PPE state is no longer "worn" (see :func:`find_state_changepoint`),
-  or for a recorded demonstration without state channels the first frame at
-  which the part has moved :data:`GEOMETRIC_MARGIN` further from ``b`` than
-  at the segment's start (see :func:`find_geometric_changepoint`; ``b`` is
-  then first chosen over the whole segment, the changepoint found from it,
-  and ``b`` chosen again over the frames up to the changepoint). Without a
-  change it is the last index. The removal phase is frames
-  ``0 … changepoint``, the placement phase ``changepoint … n_seg − 1``;
-  they share the changepoint frame;
-* the **critical points** of each phase (eqs. 6.2–6.9, DESIGN.md's sign fix):
-  the phase's endpoints plus the interior frames at which the PPE part's
-  world path ``t_ppe,i`` (as in the thesis) turns by more than ``eps_a`` or
-  its velocity changes by more than ``eps_v``, one frame per run of
-  consecutive such frames (see :func:`find_critical_points`).
-
-All indices in a :class:`ProcessedSegment` are *within the segment*: index 0
-is the segment's ``start_index`` frame of the demonstration. Transforms are
+:func:`process_demonstration` (and :func:`process_segment` for one phase)
+runs the steps of :mod:`doffsim.process` on a demonstration and hands the
+pipelines everything they need from it, so that nothing downstream reads
+the demonstration itself. All indices are *within the segment*: index 0 is
+the segment's ``start_index`` frame of the demonstration. Transforms are
 4×4 homogeneous matrices, positions in metres.
 """
 
@@ -46,21 +12,22 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from types import MappingProxyType
 from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from doffsim import geometry
-from doffsim.demo.types import Demonstration
+from doffsim.context import RunContext, context_or_new
+from doffsim.demo.types import Demonstration, Subject
 from doffsim.errors import InvalidValueError, unknown_name
-from doffsim.ppe import available_items, person_ties
+from doffsim.ppe import available_items
 from doffsim.process.changepoint import (
     GEOMETRIC_MARGIN,
     find_geometric_changepoint,
     find_state_changepoint,
     has_state_channels,
+    ties_opened_before,
 )
 from doffsim.process.critical_points import (
     EPS_A,
@@ -69,6 +36,7 @@ from doffsim.process.critical_points import (
     CriticalPoints,
     find_critical_points,
 )
+from doffsim.process.hold import RobotHold, held_part, robot_hold
 from doffsim.process.target_body import (
     BodyPoses,
     _full_configuration,
@@ -76,9 +44,12 @@ from doffsim.process.target_body import (
     choose_target_body,
     compute_body_poses,
 )
+from doffsim.scene.build import Scene
 from doffsim.scene.handle import SceneHandle
+from doffsim.scene.tasks import ROBOT_GRASP_SITES
 from doffsim.segment import MIN_DURATION, Segment, segment_demonstration
-from doffsim.validation import frozen, real_array, real_scalar
+from doffsim.stance import Stance
+from doffsim.validation import FrozenMap, frozen, real_array, real_scalar
 
 
 class Purified(NamedTuple):
@@ -132,6 +103,21 @@ class ProcessedSegment:
             ``range(changepoint, n_seg)``; it shares the changepoint frame with
             the removal phase so that both are continuous trajectories.
         critical_points: Critical points of each phase (eqs. 6.2–6.9).
+        task: The item (``doffsim.ppe.PPE_ITEMS``).
+        subject: Who demonstrated it (anthropometry, style, seed).
+        demo_stance: Where the demonstration was recorded, in the robot base frame.
+        frame_period: The demonstration's frame period (median) [s].
+        q_rest: The posture the assisted person holds: the demonstration's
+            first frame (standing, the arms at the sides, the item worn; at
+            the segment's start a hand is on the item), ``joint_names``
+            order, missing joints 0 [rad; m], (hd,).
+        T_world_body_rest: The target body's world pose at ``q_rest`` at the
+            demonstration's stance (4, 4) [m].
+        opened_ties: The item's ties already released when the segment
+            starts (the coverall's zipper, opened by the person before), sorted.
+        hold: How the robot takes over the item (sites, arms, tools, the part
+            it holds and that part's motion); None where the demonstration
+            does not record the part the robot holds.
     """
 
     segment: Segment
@@ -151,6 +137,14 @@ class ProcessedSegment:
     removal: range
     placement: range
     critical_points: CriticalPoints
+    task: str
+    subject: Subject
+    demo_stance: Stance
+    frame_period: float
+    q_rest: np.ndarray
+    T_world_body_rest: np.ndarray
+    opened_ties: tuple[str, ...]
+    hold: RobotHold | None
 
 
 def _check_transforms(name: str, value: object, n: int | None = None) -> np.ndarray:
@@ -190,26 +184,6 @@ def purify_motion(T_world_body: object, T_world_part: object) -> Purified:
 
 
 
-def _check_scene(model: mujoco.MjModel | None, handle: SceneHandle | None) -> None:
-    if (model is None) != (handle is None):
-        raise InvalidValueError(
-            "give both model and handle (from doffsim.scene.build_scene) or neither"
-        )
-
-
-def _build_scene(demo: Demonstration) -> tuple[mujoco.MjModel, SceneHandle]:
-    from doffsim.scene.build import build_scene
-
-    return build_scene(demo.subject.anthropometry, demo.stance)
-
-
-def _person_ties(demo: Demonstration) -> frozenset[str] | None:
-    """The ties of the demonstrated item that fasten it to the person; None if not a built item."""
-    if demo.task not in available_items():
-        return None
-    return person_ties(demo.task, demo.subject.anthropometry)
-
-
 def _part_index(demo: Demonstration, part: str) -> int:
     try:
         return tuple(demo.part_names).index(part)
@@ -220,15 +194,18 @@ def _part_index(demo: Demonstration, part: str) -> int:
 def _process(
     demo: Demonstration,
     segment: Segment,
-    handle: SceneHandle,
+    scene: Scene,
     body_poses: BodyPoses,
+    rest_poses: BodyPoses,
+    person_ties: frozenset[str] | None,
     eps_a: float,
     eps_v: float,
     min_step: float,
     margin: float,
     merge_runs: bool,
 ) -> ProcessedSegment:
-    """Processes one segment given the body poses of its frames (n_seg, m, 4, 4)."""
+    """Processes one segment given the body poses of its frames (n_seg, m, 4, 4) and rest (1, m)."""
+    model, handle = scene
     frames = segment.frames
     n_seg = segment.n_frames
     T_world_part = _check_transforms(
@@ -250,7 +227,7 @@ def _process(
     source = "none"
     if has_state_channels(ppe_state):
         changepoint = find_state_changepoint(
-            ppe_state, demo.times, frames, person_ties=_person_ties(demo)
+            ppe_state, demo.times, frames, person_ties=person_ties
         )
         if changepoint is not None:
             source = "state"
@@ -274,7 +251,7 @@ def _process(
     if changepoint is None:
         changepoint = n_seg - 1
 
-    T_world_body = poses[:, names.index(body)]
+    T_world_body = frozen(poses[:, names.index(body)])
     purified = purify_motion(T_world_body, T_world_part)
     times = np.asarray(demo.times, dtype=np.float64)[frames]
     removal = range(0, changepoint + 1)
@@ -286,18 +263,21 @@ def _process(
         part_t[placement], times[placement], eps_a, eps_v, min_step, merge_runs
     )
     critical = CriticalPoints(removal_cps, changepoint + placement_cps)
-    q0 = np.asarray(demo.human_qpos, dtype=np.float64)[segment.start_index]
+    q = np.asarray(demo.human_qpos, dtype=np.float64)
+    hold = None
+    if handle.ppe_item is not None and _held_part_recorded(demo, model, handle):
+        hold = robot_hold(demo.task, model, handle, demo_part_poses(demo), frames, T_world_body)
     return ProcessedSegment(
         segment=segment,
         times=frozen(times),
         body=body,
-        body_distances=MappingProxyType(distances),
-        T_world_body=frozen(T_world_body),
+        body_distances=FrozenMap(distances),
+        T_world_body=T_world_body,
         T_world_part=frozen(T_world_part),
         T_body_part=frozen(purified.T_body_part),
         goal_T_body_part=frozen(purified.T_body_part[-1]),
         joint_names=tuple(handle.human.joint_names),
-        q_neutral=frozen(_full_configuration(handle, demo.joint_names, q0)),
+        q_neutral=frozen(_full_configuration(handle, demo.joint_names, q[segment.start_index])),
         T_transfer=frozen(purified.T_transfer),
         T_support=frozen(purified.T_support),
         changepoint=int(changepoint),
@@ -305,7 +285,41 @@ def _process(
         removal=removal,
         placement=placement,
         critical_points=CriticalPoints(frozen(critical.removal), frozen(critical.placement)),
+        task=demo.task,
+        subject=demo.subject,
+        demo_stance=demo.stance,
+        frame_period=float(np.median(np.diff(demo.times))),
+        q_rest=frozen(_full_configuration(handle, demo.joint_names, q[0])),
+        T_world_body_rest=frozen(rest_poses.poses[0, rest_poses.names.index(body)]),
+        opened_ties=ties_opened_before(demo.ppe_state, segment.start_index),
+        hold=hold,
     )
+
+
+def demo_part_poses(demo: Demonstration) -> dict[str, np.ndarray]:
+    """Part name -> its world poses over the demonstration (n, 4, 4), views of ``part_poses``."""
+    poses = np.asarray(demo.part_poses)
+    return {part: poses[:, k] for k, part in enumerate(demo.part_names)}
+
+
+def _held_part_recorded(demo: Demonstration, model: mujoco.MjModel, handle: SceneHandle) -> bool:
+    """Whether the demonstration records the part the robot would hold (its sites' body)."""
+    if demo.task not in ROBOT_GRASP_SITES:
+        return False
+    return held_part(model, handle, ROBOT_GRASP_SITES[demo.task]) in demo.part_names
+
+
+def _scene(demo: Demonstration, context: RunContext) -> Scene:
+    """The demonstration's scene: its subject at its stance, wearing its item (where built)."""
+    ppe = demo.task if demo.task in available_items() else None
+    return context.scene(demo.subject.anthropometry, demo.stance, ppe=ppe)
+
+
+def _person_ties(demo: Demonstration, context: RunContext) -> frozenset[str] | None:
+    """The ties of the demonstrated item that fasten it to the person; None if not a built item."""
+    if demo.task not in available_items():
+        return None
+    return context.person_ties(demo.task, demo.subject.anthropometry)
 
 
 def _check_segment(demo: Demonstration, segment: Segment) -> None:
@@ -335,8 +349,7 @@ def _check_thresholds(eps_a: float, eps_v: float, min_step: float, margin: float
 def process_segment(
     demo: Demonstration,
     segment: Segment,
-    model: mujoco.MjModel | None = None,
-    handle: SceneHandle | None = None,
+    context: RunContext | None = None,
     eps_a: float = EPS_A,
     eps_v: float = EPS_V,
     *,
@@ -344,15 +357,13 @@ def process_segment(
     margin: float = GEOMETRIC_MARGIN,
     merge_runs: bool = True,
 ) -> ProcessedSegment:
-    """Processes one manipulation phase of a demonstration (see the module docstring).
+    """Processes one manipulation phase of a demonstration (see :mod:`doffsim.process`).
 
     Args:
         demo: The demonstration.
         segment: One of its phases (from :func:`doffsim.segment.segment_demonstration`).
-        model: A scene of the demonstration's subject (no PPE needed); built
-            with ``build_scene(demo.subject.anthropometry, demo.stance)`` when
-            omitted, together with ``handle``.
-        handle: The scene's handle.
+        context: The run's caches (its scene of the demonstration: subject,
+            stance, item); default a fresh one.
         eps_a: Direction-change threshold of the critical points [rad].
         eps_v: Speed-change threshold of the critical points [m/s].
         min_step: Steps at most this long count as rest [m].
@@ -366,25 +377,24 @@ def process_segment(
 
     Raises:
         InvalidValueError: For bad thresholds, a segment outside the
-            demonstration, malformed poses or state channels, or only one of
-            ``model`` and ``handle``.
+            demonstration, malformed poses or state channels.
         UnknownNameError: For a part or joint the demonstration or scene lacks.
     """
-    _check_scene(model, handle)
+    context = context_or_new(context)
     _check_thresholds(eps_a, eps_v, min_step, margin)
-    if model is None:
-        model, handle = _build_scene(demo)
     _check_segment(demo, segment)
+    scene = _scene(demo, context)
     q = _demo_qpos(demo)
-    poses = compute_body_poses(model, handle, demo.joint_names, q[segment.frames])
-    return _process(demo, segment, handle, poses, eps_a, eps_v, min_step, margin, merge_runs)
+    poses = compute_body_poses(*scene, demo.joint_names, q[segment.frames])
+    rest = compute_body_poses(*scene, demo.joint_names, q[:1])
+    return _process(demo, segment, scene, poses, rest, _person_ties(demo, context), eps_a,
+                    eps_v, min_step, margin, merge_runs)
 
 
 def process_demonstration(
     demo: Demonstration,
     segments: Sequence[Segment] | None = None,
-    model: mujoco.MjModel | None = None,
-    handle: SceneHandle | None = None,
+    context: RunContext | None = None,
     eps_a: float = EPS_A,
     eps_v: float = EPS_V,
     *,
@@ -395,15 +405,13 @@ def process_demonstration(
 ) -> tuple[ProcessedSegment, ...]:
     """Processes every manipulation phase of a demonstration.
 
-    The scene is built once (when not given) and the human's body poses are
-    computed once for the whole demonstration.
+    The human's body poses are computed once for the whole demonstration.
 
     Args:
         demo: The demonstration.
         segments: Its phases; found with
             ``segment_demonstration(demo, min_duration)`` when omitted.
-        model: See :func:`process_segment`.
-        handle: See :func:`process_segment`.
+        context: See :func:`process_segment`.
         eps_a: Direction-change threshold [rad].
         eps_v: Speed-change threshold [m/s].
         min_duration: Shortest phase kept when segmenting [s].
@@ -418,28 +426,20 @@ def process_demonstration(
         InvalidValueError, UnknownNameError: As :func:`process_segment` and
             :func:`doffsim.segment.segment_demonstration`.
     """
-    _check_scene(model, handle)
+    context = context_or_new(context)
     _check_thresholds(eps_a, eps_v, min_step, margin)
     if segments is None:
         segments = segment_demonstration(demo, min_duration)
     if not segments:
         return ()
-    if model is None:
-        model, handle = _build_scene(demo)
     for segment in segments:
         _check_segment(demo, segment)
-    poses = compute_body_poses(model, handle, demo.joint_names, _demo_qpos(demo))
+    scene = _scene(demo, context)
+    poses = compute_body_poses(*scene, demo.joint_names, _demo_qpos(demo))
+    rest = BodyPoses(poses.names, poses.poses[:1])
+    ties = _person_ties(demo, context)
     return tuple(
-        _process(
-            demo,
-            segment,
-            handle,
-            BodyPoses(poses.names, poses.poses[segment.frames]),
-            eps_a,
-            eps_v,
-            min_step,
-            margin,
-            merge_runs,
-        )
+        _process(demo, segment, scene, BodyPoses(poses.names, poses.poses[segment.frames]), rest,
+                 ties, eps_a, eps_v, min_step, margin, merge_runs)
         for segment in segments
     )

@@ -51,7 +51,7 @@ def compute_body_poses(
     qpos-address mapping; joints missing from ``joint_names`` stay 0.
 
     Args:
-        model: The scene's model (from :func:`doffsim.scene.build_scene`).
+        model: The scene's model (from :func:`doffsim.scene.build.build_scene`).
         handle: Its handle.
         joint_names: The demonstration's joints, (hd,).
         human_qpos: Their values per frame, (n, hd) [rad; m for root slides].

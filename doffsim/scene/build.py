@@ -2,14 +2,9 @@
 
 ``build_scene_spec`` composes the MjSpec (inspectable, not compiled);
 ``build_scene`` compiles it and resolves every name the rest of doffsim
-needs to integer ids once, in a :class:`SceneHandle`. Inside a
-:func:`reuse_scenes` block (the planner's and the study's units run in one)
-``build_scene`` keeps the last :data:`SCENE_CACHE_SIZE` compiled scenes by
-their arguments and hands out a copy of the model each time: a planned task
-builds the same few scenes a dozen times, and compiling one with its worn
-item settling costs 0.1-0.6 s, copying it a few ms. Outside such a block
-every call compiles afresh, so a change to doffsim's constants between two
-calls is always seen.
+needs to integer ids once, in a :class:`SceneHandle`. Every call compiles
+afresh; a run that builds the same scenes many times keeps them in its
+:class:`doffsim.context.RunContext`, which hands out copies.
 
 Frames. The world frame is on the floor under Baxter's URDF base frame, x
 forward from the robot, z up. A :class:`Stance` ``(x, y, theta)`` places the
@@ -21,18 +16,15 @@ prefix ``human/``.
 
 from __future__ import annotations
 
-import contextlib
-import copy
+import dataclasses
 import math
-from collections import OrderedDict
-from collections.abc import Iterator, Mapping
-from types import MappingProxyType
+from collections.abc import Mapping
 from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
-from doffsim import contacts
+from doffsim import contacts, geometry
 from doffsim.errors import InvalidValueError, ModelError
 from doffsim.human.anthropometry import Anthropometry, parse_subject
 from doffsim.human.model import build_human_spec
@@ -40,10 +32,9 @@ from doffsim.ppe import PPE_ITEMS, PpeDesign, build_ppe
 from doffsim.ppe.fitting import HumanSurface
 from doffsim.robot import names as robot_names
 from doffsim.robot.baxter import check_tools, home_configuration, load_baxter_spec
+from doffsim.robot.meshes import apply_baxter_meshes
 from doffsim.scene.grasp import add_grasp_welds
 from doffsim.scene.handle import (
-    HUMAN_PREFIX,
-    PPE_PREFIX,
     ArmIds,
     SceneHandle,
     arm_ids,
@@ -54,20 +45,14 @@ from doffsim.scene.handle import (
     readonly,
     weld_ids,
 )
+from doffsim.scene.names import HUMAN_PREFIX, PERSON_BIN, PPE_PREFIX, ROBOT_BIN
 from doffsim.scene.tasks import TASK_TOOLS
 from doffsim.stance import Stance, check_stance, stance_to_world
+from doffsim.validation import FrozenMap
 
 #: Time the worn item is left to settle on the standing person when a scene
 #: is built [s]; the settled state becomes the `home` keyframe.
 SETTLE_SECONDS = 0.4
-
-#: Compiled scenes kept inside a :func:`reuse_scenes` block; each is a few MB.
-SCENE_CACHE_SIZE = 8
-
-#: The kept scenes, newest last: arguments -> Scene; None outside a
-#: :func:`reuse_scenes` block. The models here are never handed out, only
-#: copies of them (handles are immutable).
-_SCENES: OrderedDict[tuple, Scene] | None = None
 
 def resolve_subject(subject: Anthropometry | str | object) -> Anthropometry:
     """The anthropometry of a subject given as an Anthropometry, a name or a Subject.
@@ -147,10 +132,13 @@ def _add_bin(spec: mujoco.MjSpec, T_world_bin: np.ndarray, name: str) -> None:
 
 
 def _compose(
-    anthropometry: Anthropometry, stance: Stance, ppe: str | None, tools: dict[str, str]
+    anthropometry: Anthropometry, stance: Stance, ppe: str | None, tools: dict[str, str],
+    design: PpeDesign | None = None,
 ) -> tuple[mujoco.MjSpec, PpeDesign | None]:
     check_stance(stance, anthropometry)
     _check_ppe(ppe)
+    if design is not None and (ppe is None or design.name != ppe):
+        raise InvalidValueError(f"the design given is a {design.name}, not the scene's {ppe}")
     spec = load_baxter_spec(tools, scene=True)
     human = build_human_spec(anthropometry)
     frame = spec.worldbody.add_frame(
@@ -159,14 +147,15 @@ def _compose(
     )
     frame.attach_body(human.body("human"), HUMAN_PREFIX, "")
     if ppe is not None:
-        _add_bin(spec, stance_to_world(stance) @ _translation(PERSON_BIN_CENTRE), "bin/person")
-        _add_bin(spec, _translation(ROBOT_BIN_CENTRE), "bin/robot")
+        _add_bin(spec, stance_to_world(stance) @ _translation(PERSON_BIN_CENTRE), PERSON_BIN)
+        _add_bin(spec, _translation(ROBOT_BIN_CENTRE), ROBOT_BIN)
     # The human's own keyframe covers only its joints; build_scene adds the
     # scene's `home`.
     spec.delete(spec.key(HUMAN_PREFIX + "neutral"))
-    design = None
     if ppe is not None:
-        design = build_ppe(ppe, anthropometry)
+        # Attaching moves the bodies out of the item's spec: compose a copy.
+        design = (build_ppe(ppe, anthropometry) if design is None
+                  else dataclasses.replace(design, spec=design.spec.copy()))
         # Attaching moves the bodies out of the item's spec: read it first.
         site_bodies = sorted(
             {PPE_PREFIX + design.spec.site(s).parent.name for s in design.grasp_sites}
@@ -209,6 +198,8 @@ def build_scene_spec(
     stance: Stance | str | tuple[float, float, float],
     ppe: str | None = None,
     tools: Mapping[str, str] | None = None,
+    *,
+    design: PpeDesign | None = None,
 ) -> mujoco.MjSpec:
     """Composes (does not compile) Baxter, floor, the subject at a stance and a PPE item.
 
@@ -218,13 +209,16 @@ def build_scene_spec(
         ppe: The PPE item worn (None: no item); one of ``doffsim.ppe.PPE_ITEMS``.
         tools: Tool per arm (``"gripper"`` or ``"suction"``); defaults to the
             thesis' choice for ``ppe`` (Table 7.1), else two grippers.
+        design: The item already fitted to the subject
+            (``doffsim.ppe.build_ppe(ppe, subject)``; it is not changed);
+            default: fitted here.
 
     Raises:
         InvalidValueError: For a bad subject, stance, tool or PPE name.
     """
     anthropometry = resolve_subject(subject)
     chosen = check_tools(tools if tools is not None else TASK_TOOLS.get(ppe))
-    return _compose(anthropometry, Stance.parse(stance), ppe, chosen)[0]
+    return _compose(anthropometry, Stance.parse(stance), ppe, chosen, design)[0]
 
 
 def build_scene(
@@ -233,6 +227,8 @@ def build_scene(
     ppe: str | None = None,
     tools: Mapping[str, str] | None = None,
     robot_meshes: bool = False,
+    *,
+    design: PpeDesign | None = None,
 ) -> Scene:
     """Builds and compiles the doffing scene (see :func:`build_scene_spec`).
 
@@ -243,6 +239,8 @@ def build_scene(
         tools: Tool per arm; defaults to the thesis' choice for ``ppe``.
         robot_meshes: Draw Baxter with Rethink's meshes (converted once by
             ``doffsim baxter-meshes``); collision geometry is unchanged.
+        design: The item already fitted to the subject (see
+            :func:`build_scene_spec`).
 
     Returns:
         ``Scene(model, handle)``. The model has a ``home`` keyframe: Baxter in
@@ -255,49 +253,14 @@ def build_scene(
     anthropometry = resolve_subject(subject)
     stance = Stance.parse(stance)
     chosen = check_tools(tools if tools is not None else TASK_TOOLS.get(ppe))
-    kept = _SCENES
-    if kept is None or robot_meshes:  # the meshes are files that may change
-        return _build_scene(anthropometry, stance, ppe, chosen, robot_meshes)
-    # repr keeps -0.0 apart from 0.0.
-    key = (anthropometry, tuple(repr(float(v)) for v in stance), ppe,
-           tuple(sorted(chosen.items())))
-    if key in kept:
-        kept.move_to_end(key)
-    else:
-        kept[key] = _build_scene(anthropometry, stance, ppe, chosen, robot_meshes)
-        while len(kept) > SCENE_CACHE_SIZE:
-            kept.popitem(last=False)
-    model, handle = kept[key]
-    return Scene(copy.copy(model), handle)
-
-
-@contextlib.contextmanager
-def reuse_scenes() -> Iterator[None]:
-    """A block in which :func:`build_scene` reuses the scenes it compiled.
-
-    Each call with arguments seen before (the last :data:`SCENE_CACHE_SIZE`)
-    gets a copy of that compiled model, bit for bit what a fresh compile
-    gives; the kept scenes are dropped when the outermost block ends. Inside
-    the block the scene must depend on the arguments only: do not change
-    doffsim's constants (or patch its builders) there.
-    """
-    global _SCENES
-    if _SCENES is not None:  # nested: the outer block keeps them
-        yield
-        return
-    _SCENES = OrderedDict()
-    try:
-        yield
-    finally:
-        _SCENES = None
+    return _build_scene(anthropometry, stance, ppe, chosen, robot_meshes, design)
 
 
 def _build_scene(anthropometry: Anthropometry, stance: Stance, ppe: str | None,
-                 chosen: Mapping[str, str], robot_meshes: bool) -> Scene:
-    spec, design = _compose(anthropometry, stance, ppe, chosen)
+                 chosen: Mapping[str, str], robot_meshes: bool,
+                 design: PpeDesign | None) -> Scene:
+    spec, design = _compose(anthropometry, stance, ppe, chosen, design)
     if robot_meshes:
-        from doffsim.robot.meshes import apply_baxter_meshes
-
         apply_baxter_meshes(spec)
     model = _compile(spec)
     arms = {arm: arm_ids(model, arm, tool) for arm, tool in chosen.items()}
@@ -315,14 +278,14 @@ def _build_scene(anthropometry: Anthropometry, stance: Stance, ppe: str | None,
         subject=anthropometry,
         stance=stance,
         ppe=ppe,
-        arms=MappingProxyType(arms),
+        arms=FrozenMap(arms),
         human=human_ids(model),
         base_site=int(ids_of(model, mujoco.mjtObj.mjOBJ_SITE, (robot_names.BASE_SITE,))[0]),
         home_qpos=readonly(home_qpos),
         home_ctrl=readonly(home_ctrl),
         ppe_item=item,
         graspers=grasper_ids(model, chosen),
-        welds=weld_ids(model, item) if item is not None else MappingProxyType({}),
+        welds=weld_ids(model, item) if item is not None else FrozenMap({}),
     )
     return Scene(model, handle)
 
@@ -362,9 +325,8 @@ def _wear(
     data = mujoco.MjData(model)
     data.qpos[:] = qpos
     mujoco.mj_kinematics(model, data)
-    T_world_anchor = np.eye(4)
-    T_world_anchor[:3, :3] = data.xmat[item.anchor_body].reshape(3, 3)
-    T_world_anchor[:3, 3] = data.xpos[item.anchor_body]
+    T_world_anchor = geometry.from_pos_mat(data.xpos[item.anchor_body],
+                                           data.xmat[item.anchor_body])
     T_world_item = T_world_anchor @ design.T_anchor_item
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, T_world_item[:3, :3].ravel())

@@ -12,6 +12,7 @@ Welds hold with ``solref 0.004 1`` (STACK_NOTES.md: 0.7 mm drift, no jitter).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -19,15 +20,39 @@ import numpy as np
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.human import names as human_names
 from doffsim.robot import names as robot_names
+from doffsim.scene.names import HUMAN_PREFIX, PPE_PREFIX
 
+#: Who can hold an item: the person's hands and the robot's tools.
 GRASPERS = ("human/left", "human/right", "robot/left", "robot/right")
-HUMAN_PREFIX = "human/"
-PPE_PREFIX = "ppe/"
+#: What a grasp event does.
+GRASP_ACTIONS = ("grasp", "release")
 WELD_SOLREF = (0.004, 1.0)
 #: Index of a weld's torque scale in ``eq_data`` (anchor 3, relative pose 7, torque scale).
 WELD_TORQUESCALE = 10
 #: Default largest grasper-to-site distance for a grasp [m].
 MAX_GRASP_DISTANCE = 0.03
+
+
+class GraspEvent(NamedTuple):
+    """A grasp or release of a PPE grasp site, in a demonstration or a plan.
+
+    Checked by :class:`~doffsim.demo.types.Demonstration` and
+    :class:`~doffsim.plan.Plan` (a NamedTuple cannot check itself).
+
+    Attributes:
+        time: When [s], on the demonstration's clock.
+        grasper: ``"human/left"``, ``"human/right"``, ``"robot/left"`` or ``"robot/right"``.
+        site: The PPE grasp site (unprefixed, e.g. ``"strap_back"``).
+        part: The PPE part (body) the site is on (unprefixed, e.g. ``"band"``);
+            one of the demonstration's ``part_names``.
+        action: ``"grasp"`` or ``"release"``.
+    """
+
+    time: float
+    grasper: str
+    site: str
+    part: str
+    action: str
 
 
 class GraspError(DoffsimError):

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
-from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -19,10 +17,9 @@ from doffsim.human import names as human_names
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.robot import names as robot_names
 from doffsim.scene.grasp import GRASPERS, GrasperIds, grasper_names, weld_name
+from doffsim.scene.names import HUMAN_PREFIX, PPE_PREFIX
 from doffsim.stance import Stance
-
-HUMAN_PREFIX = "human/"
-PPE_PREFIX = "ppe/"
+from doffsim.validation import FrozenMap
 
 
 def ids_of(model: mujoco.MjModel, kind: mujoco.mjtObj, names: tuple[str, ...]) -> np.ndarray:
@@ -146,13 +143,6 @@ class SceneHandle:
         mujoco.mj_forward(model, data)
 
 
-class Scene(NamedTuple):
-    """A compiled scene and its handle (``model, handle = build_scene(...)``)."""
-
-    model: mujoco.MjModel
-    handle: SceneHandle
-
-
 def arm_ids(model: mujoco.MjModel, arm: str, tool: str) -> ArmIds:
     """Resolves one Baxter arm's ids in a compiled scene."""
     joint = mujoco.mjtObj.mjOBJ_JOINT
@@ -193,15 +183,15 @@ def human_ids(model: mujoco.MjModel) -> HumanIds:
         qpos=readonly(model.jnt_qposadr[joints]),
         dofs=readonly(model.jnt_dofadr[joints]),
         actuators=ids_of(model, mujoco.mjtObj.mjOBJ_ACTUATOR, prefixed),
-        bodies=MappingProxyType(dict(zip(human_names.BODIES, bodies.tolist(), strict=True))),
+        bodies=FrozenMap(dict(zip(human_names.BODIES, bodies.tolist(), strict=True))),
         face_sites=ids_of(model, site, tuple(p + n for n in human_names.FACE_POINTS)),
-        hand_sites=MappingProxyType(
+        hand_sites=FrozenMap(
             {
                 side: ids_of(model, site, tuple(p + n for n in human_names.hand_points(side)))
                 for side in human_names.SIDES
             }
         ),
-        grasp_sites=MappingProxyType(
+        grasp_sites=FrozenMap(
             {
                 side: int(ids_of(model, site, (p + human_names.grasp_site(side),))[0])
                 for side in human_names.SIDES
@@ -278,13 +268,13 @@ def ppe_ids(model: mujoco.MjModel, design) -> PpeIds:
         bodies=readonly(np.array(bodies, dtype=np.int64)),
         geoms=readonly(np.array(geoms, dtype=np.int64)),
         free_qpos=int(model.jnt_qposadr[free]),
-        joints=MappingProxyType(joints),
+        joints=FrozenMap(joints),
         strap_qpos=joints[strap] if strap is not None else -1,
         strap_range=strap_range,
-        grasp_sites=MappingProxyType(dict(zip(design.grasp_sites, sites.tolist(), strict=True))),
-        ties=MappingProxyType({t.name: int(e) for t, e in zip(design.ties, ties, strict=True)}),
-        tie_thresholds=MappingProxyType({t.name: t.threshold for t in design.ties}),
-        tie_hold_steps=MappingProxyType({t.name: t.hold_steps for t in design.ties}),
+        grasp_sites=FrozenMap(dict(zip(design.grasp_sites, sites.tolist(), strict=True))),
+        ties=FrozenMap({t.name: int(e) for t, e in zip(design.ties, ties, strict=True)}),
+        tie_thresholds=FrozenMap({t.name: t.threshold for t in design.ties}),
+        tie_hold_steps=FrozenMap({t.name: t.hold_steps for t in design.ties}),
     )
 
 
@@ -294,7 +284,7 @@ def grasper_ids(model: mujoco.MjModel, tools: Mapping[str, str]) -> Mapping[str,
     for grasper in GRASPERS:
         body, site = grasper_names(grasper, tools[grasper.split("/")[1]])
         out[grasper] = GrasperIds(grasper, int(model.body(body).id), int(model.site(site).id))
-    return MappingProxyType(out)
+    return FrozenMap(out)
 
 
 def weld_ids(model: mujoco.MjModel, ppe: PpeIds) -> Mapping[tuple[str, str], int]:
@@ -304,4 +294,4 @@ def weld_ids(model: mujoco.MjModel, ppe: PpeIds) -> Mapping[tuple[str, str], int
         for site, site_id in ppe.grasp_sites.items():
             body = model.body(int(model.site_bodyid[site_id])).name
             out[(grasper, site)] = int(model.equality(weld_name(grasper, body)).id)
-    return MappingProxyType(out)
+    return FrozenMap(out)

@@ -11,23 +11,24 @@ wearer's left side is on the robot's right: the right arm takes the
 from __future__ import annotations
 
 from collections.abc import Mapping
-from types import MappingProxyType
+
+from doffsim.validation import FrozenMap
 
 #: Tool per robot arm, per item.
-TASK_TOOLS: Mapping[str, Mapping[str, str]] = MappingProxyType({
-    "goggles": MappingProxyType({"left": "gripper", "right": "suction"}),
-    "faceshield": MappingProxyType({"left": "gripper", "right": "suction"}),
-    "apron": MappingProxyType({"left": "gripper", "right": "gripper"}),
-    "hood": MappingProxyType({"left": "gripper", "right": "gripper"}),
-    "coverall": MappingProxyType({"left": "gripper", "right": "gripper"}),
+TASK_TOOLS: Mapping[str, Mapping[str, str]] = FrozenMap({
+    "goggles": FrozenMap({"left": "gripper", "right": "suction"}),
+    "faceshield": FrozenMap({"left": "gripper", "right": "suction"}),
+    "apron": FrozenMap({"left": "gripper", "right": "gripper"}),
+    "hood": FrozenMap({"left": "gripper", "right": "gripper"}),
+    "coverall": FrozenMap({"left": "gripper", "right": "gripper"}),
 })
 
 #: The grasp site each robot arm holds, per item; the arms an item lists are
 #: the arms its assisted removal uses.
-ROBOT_GRASP_SITES: Mapping[str, Mapping[str, str]] = MappingProxyType({
-    "goggles": MappingProxyType({"right": "frame_front"}),
-    "faceshield": MappingProxyType({"right": "visor_lip"}),
-    "apron": MappingProxyType({"left": "neck_right", "right": "neck_left"}),
-    "hood": MappingProxyType({"left": "fringe_right", "right": "fringe_left"}),
-    "coverall": MappingProxyType({"left": "shoulder_right", "right": "shoulder_left"}),
+ROBOT_GRASP_SITES: Mapping[str, Mapping[str, str]] = FrozenMap({
+    "goggles": FrozenMap({"right": "frame_front"}),
+    "faceshield": FrozenMap({"right": "visor_lip"}),
+    "apron": FrozenMap({"left": "neck_right", "right": "neck_left"}),
+    "hood": FrozenMap({"left": "fringe_right", "right": "fringe_left"}),
+    "coverall": FrozenMap({"left": "shoulder_right", "right": "shoulder_left"}),
 })

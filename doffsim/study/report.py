@@ -1,7 +1,7 @@
 """The study's tables and plots, from ``scores.csv``: Table 7.2's analogue, box plots.
 
 ``table.md`` holds, per item and condition (unassisted, assisted = the
-variant with the lower λ per subject, ``doffsim.study.choose_assisted``),
+variant with the lower λ per subject, ``doffsim.study.rows.choose_assisted``),
 the mean, standard deviation and number of outliers (beyond 1.5 IQR from
 the quartiles) of λ and of E_REBA (and E_RULA), the thesis' own numbers
 beside (Table 7.2 gives λ; E is only plotted in the thesis, Figure 7.3),
@@ -12,7 +12,6 @@ effect size r per item.
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -21,6 +20,7 @@ import numpy as np
 from scipy import stats
 
 from doffsim.paths import write_text_atomically
+from doffsim.study.rows import StudyRow, read_scores
 
 #: Thesis Table 7.2: hands-to-face score λ, (mean, std, outliers) per item,
 #: unassisted and robot-assisted (ten human subjects, Kinect at 30 Hz).
@@ -31,14 +31,9 @@ THESIS_LAMBDA = {
     "hood": ((1.365, 1.359, 3), (5.946, 1.979, 1)),
     "coverall": ((5.447, 2.144, 0), (5.207, 3.431, 1)),
 }
-METRICS = (("lambda", "λ (hands-to-face) [m·frame]"), ("effort_reba", "E_REBA [score·s]"),
+#: The metrics of the tables: the row field, its heading.
+METRICS = (("hands_to_face", "λ (hands-to-face) [m·frame]"), ("effort_reba", "E_REBA [score·s]"),
            ("effort_rula", "E_RULA [score·s]"))
-
-
-def read_scores(path: Path) -> list[dict[str, str]]:
-    """Rows of a ``scores.csv``."""
-    with open(path, encoding="utf-8", newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def describe(values: Sequence[float]) -> tuple[float, float, int]:
@@ -70,26 +65,27 @@ def paired_test(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, i
     return p, r, int(d.size)
 
 
-def _pairs(rows, task: str, metric: str) -> tuple[list[float], list[float]]:
+def _pairs(rows: Sequence[StudyRow], task: str, metric: str) -> tuple[list[float], list[float]]:
     """Unassisted and assisted values of the subjects that have both."""
     by = {}
     for r in rows:
-        if r["task"] == task and r["condition"] in ("unassisted", "assisted") and r[metric]:
-            by.setdefault(r["subject"], {})[r["condition"]] = float(r[metric])
+        value = getattr(r, metric)
+        if r.task == task and r.condition in ("unassisted", "assisted") and value is not None:
+            by.setdefault(r.subject, {})[r.condition] = value
     subjects = sorted(s for s, v in by.items() if len(v) == 2)
     return [by[s]["unassisted"] for s in subjects], [by[s]["assisted"] for s in subjects]
 
 
-def _values(rows, task: str, condition: str, metric: str) -> list[float]:
-    return [float(r[metric]) for r in rows
-            if r["task"] == task and r["condition"] == condition and r[metric]]
+def _values(rows: Sequence[StudyRow], task: str, condition: str, metric: str) -> list[float]:
+    return [getattr(r, metric) for r in rows
+            if r.task == task and r.condition == condition and getattr(r, metric) is not None]
 
 
 def _fmt(x: float) -> str:
     return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.4g}"
 
 
-def table_markdown(rows: list[dict[str, str]], tasks: Sequence[str]) -> str:
+def table_markdown(rows: Sequence[StudyRow], tasks: Sequence[str]) -> str:
     """The Markdown report (see the module docstring)."""
     out = ["# doffsim study: unassisted vs robot-assisted doffing", "",
            "Simulated subjects; 'assisted' is, per subject and item, the variant with the "
@@ -108,7 +104,7 @@ def table_markdown(rows: list[dict[str, str]], tasks: Sequence[str]) -> str:
             aa = describe(_values(rows, task, "assisted", metric))
             a, b = _pairs(rows, task, metric)
             p, r, _ = paired_test(a, b)
-            thesis = THESIS_LAMBDA.get(task) if metric == "lambda" else None
+            thesis = THESIS_LAMBDA.get(task) if metric == "hands_to_face" else None
             tu = f"{thesis[0][0]} ({thesis[0][1]})" if thesis else "figure only"
             ta = f"{thesis[1][0]} ({thesis[1][1]})" if thesis else "figure only"
             out.append(f"| {task} | {len(a)} | {_fmt(ua[0])} | {_fmt(ua[1])} | {ua[2]} | "
@@ -119,14 +115,14 @@ def table_markdown(rows: list[dict[str, str]], tasks: Sequence[str]) -> str:
             "| item | transfer plans | support plans | chosen transfer | chosen support | "
             "unsafe plans | item off (assisted) |", "|---|---|---|---|---|---|---|"]
     for task in tasks:
-        def count(condition: str, key: str = "lambda", task: str = task) -> int:
-            return sum(1 for r in rows if r["task"] == task and r["condition"] == condition
-                       and r[key])
-        chosen = [r["variant"] for r in rows if r["task"] == task and r["condition"] == "assisted"]
-        unsafe = sum(1 for r in rows if r["task"] == task and r["condition"].startswith(
-            "assisted_") and r["safe"] == "false")
-        off = sum(1 for r in rows if r["task"] == task and r["condition"] == "assisted"
-                  and r["off_body"] == "true")
+        def count(condition: str, task: str = task) -> int:
+            return sum(1 for r in rows if r.task == task and r.condition == condition
+                       and r.hands_to_face is not None)
+        chosen = [r.variant for r in rows if r.task == task and r.condition == "assisted"]
+        unsafe = sum(1 for r in rows if r.task == task and r.condition.startswith("assisted_")
+                     and r.safe is False)
+        off = sum(1 for r in rows if r.task == task and r.condition == "assisted"
+                  and r.off_body is True)
         out.append(f"| {task} | {count('assisted_transfer')} | {count('assisted_support')} | "
                    f"{chosen.count('transfer')} | {chosen.count('support')} | {unsafe} | "
                    f"{off}/{len(chosen)} |")
@@ -134,7 +130,8 @@ def table_markdown(rows: list[dict[str, str]], tasks: Sequence[str]) -> str:
     return "\n".join(out)
 
 
-def box_plot(rows, tasks: Sequence[str], metric: str, label: str, path: Path) -> Path:
+def box_plot(rows: Sequence[StudyRow], tasks: Sequence[str], metric: str, label: str,
+             path: Path) -> Path:
     """Unassisted and assisted boxes side by side per item (odd: unassisted, even: assisted)."""
     import matplotlib
 
@@ -173,17 +170,18 @@ def write_report(out: Path, config) -> Mapping[str, Path]:
     write_text_atomically(table, table_markdown(rows, tasks))
     return {
         "table": table,
-        "hands_to_face": box_plot(rows, tasks, "lambda", METRICS[0][1], out / "hands_to_face.png"),
+        "hands_to_face": box_plot(rows, tasks, "hands_to_face", METRICS[0][1],
+                                  out / "hands_to_face.png"),
         "effort": box_plot(rows, tasks, "effort_reba", METRICS[1][1], out / "effort.png"),
     }
 
 
-def summary_lines(rows: list[dict[str, str]], tasks: Sequence[str]) -> list[str]:
+def summary_lines(rows: Sequence[StudyRow], tasks: Sequence[str]) -> list[str]:
     """A short terminal summary: mean λ and E_REBA per item, unassisted → assisted."""
     lines = []
     for task in tasks:
         parts = []
-        for metric, name in (("lambda", "λ"), ("effort_reba", "E_REBA")):
+        for metric, name in (("hands_to_face", "λ"), ("effort_reba", "E_REBA")):
             u = describe(_values(rows, task, "unassisted", metric))[0]
             a = describe(_values(rows, task, "assisted", metric))[0]
             parts.append(f"{name} {_fmt(u)} → {_fmt(a)}")

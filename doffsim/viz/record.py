@@ -54,7 +54,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from doffsim.errors import DoffsimError, InvalidValueError
-from doffsim.scene.handle import HUMAN_PREFIX, PPE_PREFIX
+from doffsim.scene.names import HUMAN_PREFIX, PPE_PREFIX
 from doffsim.stance import Stance, stance_to_world
 
 #: The timeline every temporal entity is logged on (a duration, seconds).
@@ -197,7 +197,7 @@ class SceneRecorder:
     discards the recording (:meth:`abort`).
 
     Args:
-        model: The compiled scene (e.g. from :func:`doffsim.scene.build_scene`).
+        model: The compiled scene (e.g. from :func:`doffsim.scene.build.build_scene`).
         path: The ``.rrd`` file to write; its folder must exist. An existing
             file is replaced on close.
         application_id: Rerun application id (the viewer groups recordings by it).

@@ -24,7 +24,11 @@ import mujoco
 import numpy as np
 from PIL import Image, ImageDraw
 
+from doffsim.context import RunContext
+from doffsim.demo.replay import demonstration_scene
+from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
+from doffsim.execute.execution import Execution
 from doffsim.paths import write_atomically
 from doffsim.viz.render import VIEWS, free_camera, open_renderer
 
@@ -62,16 +66,15 @@ def _lookat(stance) -> np.ndarray:
     return np.array([0.5 * stance.x, 0.5 * stance.y, 1.1])
 
 
-def demonstration_clip(demo, label: str = "unassisted") -> Clip:
+def demonstration_clip(demo: Demonstration, label: str = "unassisted",
+                       context: RunContext | None = None) -> Clip:
     """The unassisted demonstration in its own scene (parts at their recorded poses)."""
-    from doffsim.demo.replay import demonstration_scene
-
-    scene = demonstration_scene(demo)
+    scene = demonstration_scene(demo, context)
     return Clip(scene.model, np.asarray(demo.times), scene.qpos, label, _lookat(demo.stance),
                 scene.part_bodies, np.asarray(demo.part_poses))
 
 
-def execution_clip(execution, label: str) -> Clip:
+def execution_clip(execution: Execution, label: str) -> Clip:
     """An executed plan (the plan's frames, without the settling tail)."""
     n = execution.plan_frames
     return Clip(execution.model, np.asarray(execution.times[:n]), execution.qpos[:n], label,

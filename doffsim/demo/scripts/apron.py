@@ -12,14 +12,7 @@ from doffsim.demo.scripts.common import (
     toward_bin,
     turn_back_and_rest,
 )
-from doffsim.demo.steps import (
-    Grasp,
-    Move,
-    Release,
-    Step,
-    Wait,
-    at_site,
-)
+from doffsim.demo.steps import Grasp, Move, Release, Step, Wait, at_site
 
 #: Apron (doffsim choices, in the ranges of DOFFING_PROTOCOLS.md): the trunk
 #: leans forward 25 deg (20-30 deg) so that the apron hangs away; the hands

@@ -20,7 +20,7 @@ from doffsim.scene.build import PERSON_BIN_CENTRE
 deg = math.radians
 
 #: Where the person lets go of a removed item: above their bin
-#: (``doffsim.scene.PERSON_BIN_CENTRE``) [m, stance frame].
+#: (``doffsim.scene.build.PERSON_BIN_CENTRE``) [m, stance frame].
 BIN = (PERSON_BIN_CENTRE[0], PERSON_BIN_CENTRE[1], 0.85)
 
 #: A right arm raised to reach the back of the head (an IK seed).

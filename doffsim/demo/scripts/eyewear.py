@@ -4,16 +4,7 @@ from __future__ import annotations
 
 from doffsim.demo.postures import ARMS_DOWN
 from doffsim.demo.scripts.common import BIN, RIGHT_ARM_OVERHEAD, deg
-from doffsim.demo.steps import (
-    Grasp,
-    Move,
-    Release,
-    Step,
-    Wait,
-    at_site,
-    in_stance,
-    on_body,
-)
+from doffsim.demo.steps import Grasp, Move, Release, Step, Wait, at_site, in_stance, on_body
 
 
 def strap_over_the_head(site: str, item: str) -> tuple[Step, ...]:

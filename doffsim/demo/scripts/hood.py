@@ -3,23 +3,8 @@
 from __future__ import annotations
 
 from doffsim.demo.postures import ARMS_RELAXED, arm_posture
-from doffsim.demo.scripts.common import (
-    TOWARD_BIN,
-    both_hands,
-    deg,
-    held,
-    turn_back_and_rest,
-)
-from doffsim.demo.steps import (
-    Grasp,
-    Move,
-    Release,
-    Step,
-    Wait,
-    at_site,
-    from_site,
-    in_stance,
-)
+from doffsim.demo.scripts.common import TOWARD_BIN, both_hands, deg, held, turn_back_and_rest
+from doffsim.demo.steps import Grasp, Move, Release, Step, Wait, at_site, from_site, in_stance
 from doffsim.scene.build import PERSON_BIN_CENTRE
 
 #: Hood (doffsim choices): the wearer takes the front of the fringe

@@ -1,0 +1,118 @@
+"""The study's pictures: one Rerun recording per subject and condition, merged per item; videos."""
+
+from __future__ import annotations
+
+import os
+import secrets
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from doffsim.context import RunContext
+from doffsim.demo.replay import demonstration_scene
+from doffsim.demo.types import Demonstration
+from doffsim.errors import DoffsimError
+from doffsim.execute.execution import Execution
+from doffsim.metrics.scene_metrics import effort_series, hands_to_face_series
+from doffsim.plan.plan import Plan
+from doffsim.process.processed import ProcessedSegment
+from doffsim.viz.record import SceneRecorder
+from doffsim.viz.video import demonstration_clip, execution_clip, write_side_by_side
+
+
+def record_condition(path: Path, model, handle, times, qpos, *, eps_d: float,
+                     markers: dict, stance, part_poses=None) -> Path:
+    """One condition as a Rerun recording.
+
+    The scene over time, λ's face distance and the REBA score as series, ε_d
+    as a reference line, event markers and the stance.
+
+    Args:
+        path: The ``.rrd`` file.
+        model: The scene.
+        handle: Its handle.
+        times: Frame times [s] (n,).
+        qpos: Configurations (n, nq).
+        eps_d: ε_d [m], drawn as a reference line.
+        markers: Name -> (times, labels).
+        stance: The person's stance.
+        part_poses: ``(body ids, (n, k, 4, 4))`` world poses of PPE parts
+            that ``qpos`` does not place (a demonstration's), or None.
+    """
+    face = hands_to_face_series(model, handle, times, qpos)
+    reba = effort_series(model, handle, times, qpos, "reba")
+    with SceneRecorder(model, path, recording_id=path.stem) as recorder:
+        recorder.log_frames(times, qpos)
+        if part_poses is not None:
+            recorder.log_body_poses(times, *part_poses)
+        recorder.log_series("hands_to_face/distance", face.times, face.values)
+        recorder.log_reference_line("hands_to_face/epsilon_d", eps_d, times=face.times)
+        recorder.log_series("effort/reba", reba.times, reba.values)
+        for name, (t, labels) in markers.items():
+            if len(t):
+                recorder.log_markers(name, t, labels)
+        recorder.log_stance(stance)
+    return path
+
+
+def record_execution(path: Path, execution: Execution, plan: Plan, eps_d: float) -> None:
+    """An executed plan (its frames, without the settling) as a recording, its events marked."""
+    markers = {}
+    for grasper in sorted({e.grasper for e in plan.events}):
+        events = [e for e in plan.events if e.grasper == grasper]
+        markers[f"events/{grasper.replace('/', '_')}"] = (
+            [e.time for e in events], [f"{e.action} {e.site}" for e in events])
+    n = execution.plan_frames
+    record_condition(path, execution.model, execution.handle, execution.times[:n],
+                     execution.qpos[:n], eps_d=eps_d, markers=markers, stance=plan.stance)
+
+
+def record_demonstration(path: Path, demo: Demonstration,
+                         processed: Sequence[ProcessedSegment], eps_d: float,
+                         context: RunContext | None = None) -> None:
+    """A demonstration as a recording, its grasps, segments and changepoints marked."""
+    model, handle, qpos, bodies = demonstration_scene(demo, context)
+    markers = {"events/grasps": ([e.time for e in demo.grasp_events],
+                                 [f"{e.grasper} {e.action} {e.site}" for e in demo.grasp_events])}
+    seg_t, seg_l = [], []
+    for k, p in enumerate(processed):
+        seg_t += [p.segment.start_time, float(p.times[p.changepoint]), p.segment.end_time]
+        seg_l += [f"segment {k} start", f"segment {k} changepoint", f"segment {k} end"]
+    order = np.argsort(seg_t, kind="stable")
+    markers["segments"] = ([seg_t[i] for i in order], [seg_l[i] for i in order])
+    record_condition(path, model, handle, demo.times, qpos, eps_d=eps_d, markers=markers,
+                     stance=demo.stance, part_poses=(bodies, demo.part_poses))
+
+
+def write_video(path: Path, demo: Demonstration, variant: str, execution: Execution,
+                context: RunContext | None = None) -> None:
+    """The demonstration and an assisted execution side by side as an MP4 (none without GL)."""
+    try:
+        write_side_by_side(path, [demonstration_clip(demo, f"{demo.task}: unassisted", context),
+                                  execution_clip(execution, f"assisted ({variant})")])
+    except DoffsimError as exc:  # a missing GL context must not cost the scores
+        print(f"doffsim: no video for {demo.task}: {exc}", file=sys.stderr)
+
+
+def merge_recordings(recordings: Path, out: Path, tasks: Sequence[str]) -> list[Path]:
+    """One ``<item>.rrd`` per item holding every subject and condition as its own recording."""
+    merged = []
+    for task in tasks:
+        parts = sorted(recordings.glob(f"{task}__*.rrd"))
+        if not parts:
+            continue
+        target = out / f"{task}.rrd"
+        tmp = target.with_name(f".{target.name}.{secrets.token_hex(6)}.tmp")
+        with open(tmp, "wb") as f:
+            done = subprocess.run([sys.executable, "-m", "rerun", "rrd", "merge",
+                                   *map(str, parts)], stdout=f, stderr=subprocess.PIPE)
+        if done.returncode != 0:
+            tmp.unlink()
+            raise DoffsimError(f"merging the {task} recordings failed: "
+                               f"{done.stderr.decode(errors='replace')[-500:]}")
+        os.replace(tmp, target)
+        merged.append(target)
+    return merged

@@ -1,0 +1,304 @@
+"""The study's results: typed rows, the unit files that keep them and ``scores.csv``.
+
+A :class:`StudyRow` is one subject × item × condition. Rows stay typed
+(floats, bools, None) through the study; they become text only where a
+file is written: a unit file (JSON, :func:`write_unit`) keeps the typed
+values, ``scores.csv`` (:func:`write_scores`) their cells
+(:meth:`StudyRow.csv_cells`: numbers as ``repr`` of the value, ``true`` /
+``false``, empty for none). Numbers are kept to :data:`DECIMALS` decimals,
+the study's reporting precision, from the moment a row is made, so that
+what the study compares is what the file says.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import numbers
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from doffsim.errors import InvalidValueError
+from doffsim.evaluate import choose
+from doffsim.paths import write_text_atomically
+from doffsim.plan.scores import Scores
+from doffsim.stance import Stance
+
+#: Conditions of the study, one row each per subject and item.
+CONDITIONS = ("unassisted", "assisted_transfer", "assisted_support", "assisted")
+#: Columns of ``scores.csv``.
+COLUMNS = (
+    "task", "subject", "condition", "variant", "lambda", "effort_reba", "effort_rula",
+    "duration_s", "manipulability", "score", "feasible", "off_body", "safe",
+    "robot_penetration_m", "stance_x", "stance_y", "stance_theta", "note",
+)
+#: Decimals a row keeps of every number.
+DECIMALS = 10
+#: The unit files' layout: 2 keeps typed values (1 kept the CSV cells, still read).
+UNIT_SCHEMA = 2
+#: Row field -> its column, for the numbers and flags (the stance has three).
+_NUMBER_COLUMNS = (("hands_to_face", "lambda"), ("effort_reba", "effort_reba"),
+                   ("effort_rula", "effort_rula"), ("duration", "duration_s"),
+                   ("manipulability", "manipulability"), ("score", "score"),
+                   ("robot_penetration", "robot_penetration_m"))
+_FLAG_COLUMNS = ("feasible", "off_body", "safe")
+_STANCE_COLUMNS = ("stance_x", "stance_y", "stance_theta")
+_TEXT_COLUMNS = ("task", "subject", "condition", "variant", "note")
+
+
+def _kept(value: float | None) -> float | None:
+    """A number as a row keeps it: :data:`DECIMALS` decimals; None for none or a non-finite one."""
+    if value is None or not math.isfinite(float(value)):
+        return None
+    return round(float(value), DECIMALS)
+
+
+@dataclass(frozen=True)
+class StudyRow:
+    """One subject × item × condition of the study (a line of ``scores.csv``).
+
+    Attributes:
+        task: The item.
+        subject: The simulated subject's name (``s01``...).
+        condition: One of :data:`CONDITIONS`.
+        variant: ``"transfer"``, ``"support"`` or ``""`` (unassisted, or no plan).
+        hands_to_face: λ [m·frame] (column ``lambda``).
+        effort_reba: E_REBA [score·s].
+        effort_rula: E_RULA [score·s].
+        duration: Duration [s] (column ``duration_s``).
+        manipulability: MS (assisted only).
+        score: S (assisted only).
+        feasible: The plan passed its pipeline's checks (None: not known).
+        off_body: The item ended off the person.
+        safe: No contact force over an ISO/TS 15066 limit.
+        robot_penetration: Deepest robot-to-person contact [m] (column ``robot_penetration_m``).
+        stance: Where the person stood.
+        note: Why a variant has no plan, which segment was planned, ...
+    """
+
+    task: str
+    subject: str
+    condition: str
+    variant: str = ""
+    hands_to_face: float | None = None
+    effort_reba: float | None = None
+    effort_rula: float | None = None
+    duration: float | None = None
+    manipulability: float | None = None
+    score: float | None = None
+    feasible: bool | None = None
+    off_body: bool | None = None
+    safe: bool | None = None
+    robot_penetration: float | None = None
+    stance: Stance | None = None
+    note: str = ""
+
+    def __post_init__(self) -> None:
+        if self.condition not in CONDITIONS:
+            raise InvalidValueError(
+                f"condition {self.condition!r} is not one of {', '.join(CONDITIONS)}")
+        for name in _TEXT_COLUMNS:
+            if not isinstance(getattr(self, name), str):
+                raise InvalidValueError(f"{name} must be a string; got {getattr(self, name)!r}")
+        for name, _ in _NUMBER_COLUMNS:
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, (bool, np.bool_))
+                                      or not isinstance(value, numbers.Real)):
+                raise InvalidValueError(f"{name} must be a number or None; got {value!r}")
+            object.__setattr__(self, name, _kept(value))
+        for name in _FLAG_COLUMNS:
+            value = getattr(self, name)
+            if value is not None:
+                if not isinstance(value, (bool, np.bool_)):
+                    raise InvalidValueError(f"{name} must be True, False or None; got {value!r}")
+                object.__setattr__(self, name, bool(value))
+        if self.stance is not None:
+            stance = Stance.parse(self.stance)
+            object.__setattr__(self, "stance", Stance(*(_kept(v) for v in stance)))
+
+    @classmethod
+    def scored(cls, task: str, subject: str, condition: str, variant: str,
+               scores: Scores | None, **other: object) -> StudyRow:
+        """A row with the numbers of ``scores`` (and any other fields)."""
+        values = {} if scores is None else {
+            "hands_to_face": scores.hands_to_face, "effort_reba": scores.effort_reba,
+            "effort_rula": scores.effort_rula, "duration": scores.duration,
+            "manipulability": scores.manipulability, "score": scores.score}
+        return cls(task, subject, condition, variant, **values, **other)
+
+    def as_assisted(self) -> StudyRow:
+        """This variant's row as the study's compared ``assisted`` condition."""
+        return replace(self, condition="assisted")
+
+    # Files -------------------------------------------------------------------------
+    def as_record(self) -> dict[str, object]:
+        """The row as a unit file keeps it: column -> typed value (JSON)."""
+        record: dict[str, object] = {name: getattr(self, name) for name in _TEXT_COLUMNS}
+        record.update({column: getattr(self, name) for name, column in _NUMBER_COLUMNS})
+        record.update({name: getattr(self, name) for name in _FLAG_COLUMNS})
+        stance = self.stance if self.stance is not None else (None, None, None)
+        record.update(dict(zip(_STANCE_COLUMNS, stance, strict=True)))
+        return {column: record[column] for column in COLUMNS}
+
+    @classmethod
+    def from_record(cls, record: Mapping[str, object], where: str) -> StudyRow:
+        """A row from a unit file's record (:meth:`as_record`).
+
+        Raises:
+            InvalidValueError: For missing or extra columns, or values of the wrong type.
+        """
+        if not isinstance(record, Mapping) or set(record) != set(COLUMNS):
+            raise InvalidValueError(f"{where}: a row must have exactly the columns of "
+                                    f"scores.csv ({', '.join(COLUMNS)})")
+        stance = tuple(record[c] for c in _STANCE_COLUMNS)
+        if any(v is None for v in stance) and any(v is not None for v in stance):
+            raise InvalidValueError(f"{where}: a row has all three stance values or none")
+        try:
+            return cls(**{name: record[name] for name in _TEXT_COLUMNS},
+                       **{name: record[column] for name, column in _NUMBER_COLUMNS},
+                       **{name: record[name] for name in _FLAG_COLUMNS},
+                       stance=None if stance[0] is None else stance)
+        except InvalidValueError as exc:
+            raise InvalidValueError(f"{where}: {exc}") from exc
+
+    def csv_cells(self) -> dict[str, str]:
+        """The row as ``scores.csv`` writes it: column -> cell."""
+        cells = {}
+        for column, value in self.as_record().items():
+            if value is None:
+                cells[column] = ""
+            elif isinstance(value, bool):
+                cells[column] = "true" if value else "false"
+            elif isinstance(value, float):
+                cells[column] = repr(value)
+            else:
+                cells[column] = str(value)
+        return cells
+
+    @classmethod
+    def from_csv_cells(cls, cells: Mapping[str, str], where: str) -> StudyRow:
+        """A row from ``scores.csv``'s cells (or a schema-1 unit file's).
+
+        Raises:
+            InvalidValueError: For a cell that does not read as its column's type.
+        """
+        if not isinstance(cells, Mapping) or set(cells) != set(COLUMNS):
+            raise InvalidValueError(f"{where}: a row must have exactly the columns "
+                                    f"{', '.join(COLUMNS)}")
+        record: dict[str, object] = {}
+        for column, cell in cells.items():
+            if not isinstance(cell, str):
+                raise InvalidValueError(f"{where}: column {column!r} holds {cell!r}, not text")
+            if column in _TEXT_COLUMNS:
+                record[column] = cell
+            elif column in _FLAG_COLUMNS:
+                if cell not in ("", "true", "false"):
+                    raise InvalidValueError(
+                        f"{where}: column {column!r} must be true, false or empty; got {cell!r}")
+                record[column] = None if cell == "" else cell == "true"
+            else:
+                try:
+                    record[column] = None if cell == "" else float(cell)
+                except ValueError:
+                    raise InvalidValueError(
+                        f"{where}: column {column!r} must be a number or empty; got {cell!r}"
+                    ) from None
+        return cls.from_record(record, where)
+
+
+def choose_assisted(rows: Sequence[StudyRow]) -> StudyRow | None:
+    """The assisted variant compared against the unassisted one.
+
+    The lower λ (thesis §7.0.2; ties: the lower S), by the planner's tiers
+    (:func:`doffsim.evaluate.choose`): among the feasible plans that took
+    the item off safely where there are any, then among those that took it
+    off safely, then the safe ones, then all scored ones (``feasible``: the
+    pipeline's checks before execution; ``safe`` and ``off_body``: the
+    execution's).
+
+    Returns:
+        The chosen row, or None if no row has a λ (no variant was executed).
+    """
+    scored = [r for r in rows if r.hands_to_face is not None]
+    if not scored:
+        return None
+    return scored[choose(scored, rank=lambda r: (
+        r.hands_to_face, r.score if r.score is not None else math.inf))]
+
+
+# Unit files and scores.csv ----------------------------------------------------------
+def unit_path(out: Path, task: str, subject: str) -> Path:
+    """Where one unit's rows are kept."""
+    return Path(out) / "units" / f"{task}__{subject}.json"
+
+
+def write_unit(out: Path, task: str, subject: str, rows: Sequence[StudyRow]) -> Path:
+    """Writes one unit's rows atomically."""
+    path = unit_path(out, task, subject)
+    write_text_atomically(path, json.dumps(
+        {"schema": UNIT_SCHEMA, "rows": [r.as_record() for r in rows]}, indent=1))
+    return path
+
+
+def read_unit(path: Path) -> list[StudyRow]:
+    """Rows of a unit file (checked; schema 1 files, which kept CSV cells, are read too).
+
+    Raises:
+        InvalidValueError: For a file that cannot be read or is not a unit file.
+    """
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise InvalidValueError(f"unit file {path} cannot be read: {exc}") from exc
+    rows = data.get("rows") if isinstance(data, dict) else None
+    schema = data.get("schema") if isinstance(data, dict) else None
+    if schema not in (1, UNIT_SCHEMA) or not isinstance(rows, list):
+        raise InvalidValueError(f"unit file {path} is not a doffsim study unit (schema "
+                                f"{UNIT_SCHEMA}, rows with the columns of scores.csv)")
+    read = StudyRow.from_csv_cells if schema == 1 else StudyRow.from_record
+    return [read(r, f"unit file {path}, row {k}") for k, r in enumerate(rows)]
+
+
+def format_scores(rows: Sequence[StudyRow]) -> str:
+    """``scores.csv``'s text: the header, then a line per row."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(r.csv_cells() for r in rows)
+    return buffer.getvalue()
+
+
+def write_scores(out: Path, tasks: Sequence[str], subjects: Sequence[str]) -> Path:
+    """Rebuilds ``scores.csv`` from the finished units, in table order, atomically."""
+    rows = []
+    for task in tasks:
+        for subject in subjects:
+            path = unit_path(out, task, subject)
+            if path.exists():
+                rows += read_unit(path)
+    path = Path(out) / "scores.csv"
+    write_text_atomically(path, format_scores(rows))
+    return path
+
+
+def read_scores(path: Path) -> list[StudyRow]:
+    """The typed rows of a ``scores.csv``.
+
+    Raises:
+        InvalidValueError: For a file that cannot be read or is not a study's scores.
+    """
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            reader = csv.DictReader(f)
+            if tuple(reader.fieldnames or ()) != COLUMNS:
+                raise InvalidValueError(f"{path} is not a study's scores.csv (its columns are "
+                                        f"{reader.fieldnames}; expected {', '.join(COLUMNS)})")
+            return [StudyRow.from_csv_cells(cells, f"{path}, line {k + 2}")
+                    for k, cells in enumerate(reader)]
+    except OSError as exc:
+        raise InvalidValueError(f"{path} cannot be read: {exc}") from exc

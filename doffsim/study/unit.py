@@ -1,0 +1,110 @@
+"""One unit of the study: one subject and one item, every condition, as typed rows.
+
+:func:`run_unit` makes the run's :class:`~doffsim.context.RunContext`,
+generates the subject's unassisted demonstration, scores it, processes it,
+plans both assisted variants of its first manipulation segment (the
+item's removal; later segments would start from its end state) and
+returns the rows of ``scores.csv``: unassisted, each variant, and the
+compared ``assisted`` one (:func:`doffsim.study.rows.choose_assisted`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from doffsim.context import RunContext, context_or_new
+from doffsim.demo.generate import generate_demonstration
+from doffsim.demo.subjects import simulated_subjects
+from doffsim.demo.types import Demonstration
+from doffsim.evaluate import score_motion
+from doffsim.plan.scores import Scores
+from doffsim.planner import PlannerSettings, plan_segment
+from doffsim.ppe.state import ON_BODY
+from doffsim.process.processed import process_demonstration
+from doffsim.study.config import NO_SUPPORT, StudyConfig
+from doffsim.study.recordings import record_demonstration, record_execution, write_video
+from doffsim.study.rows import StudyRow, choose_assisted
+
+
+def unassisted_scores(demo: Demonstration, eps_d: float, eps_e: float,
+                      context: RunContext | None = None) -> Scores:
+    """λ, E_REBA, E_RULA and the duration of a demonstration, in its own scene."""
+    model, handle = context_or_new(context).scene(demo.subject.anthropometry, demo.stance,
+                                                  ppe=demo.task)
+    return score_motion(model, handle, demo.times, demo.full_qpos(), eps_d, eps_e)
+
+
+def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None,
+             videos: Path | None = None) -> list[StudyRow]:
+    """Every condition of one subject and item: the rows of ``scores.csv``.
+
+    The unit's scenes, IK and maps live in one context, made here and
+    dropped at the end.
+
+    Args:
+        config: The study.
+        task: The item.
+        index: The subject's place in the study's population.
+        recordings: Folder for each condition's Rerun recording, or None.
+        videos: With it, the first subject's unassisted demonstration and
+            chosen assisted execution are rendered side by side to
+            ``videos/<item>.mp4``.
+    """
+    context = RunContext()
+    subject = simulated_subjects(config.subjects, config.seed)[index]
+    name = subject.name
+    demo = generate_demonstration(task, subject, context=context)
+    off = not bool(demo.ppe_state[ON_BODY][-1]) if ON_BODY in demo.ppe_state else None
+    rows = [StudyRow.scored(task, name, "unassisted", "",
+                            unassisted_scores(demo, config.eps_d, config.eps_e, context),
+                            feasible=True, off_body=off, safe=True, stance=demo.stance)]
+    variants = tuple(v for v in ("transfer", "support")
+                     if not (v == "support" and task in NO_SUPPORT))
+    settings = PlannerSettings(variants=variants, population=config.population,
+                               iterations=config.iterations, seed=config.seed, nthread=1,
+                               style_noise=True, eps_d=config.eps_d, eps_e=config.eps_e,
+                               grid=config.grid())
+    processed = process_demonstration(demo, context=context)
+    best: dict[str, tuple] = {}
+    notes: dict[str, str] = {}
+    if not processed:
+        notes = dict.fromkeys(variants, "the demonstration has no manipulation segment")
+    else:
+        result = plan_segment(processed[0], 0, settings, pick="best", context=context)
+        notes.update(result.failures)
+        for scored, execution in zip(result.candidates, result.executions, strict=True):
+            best[scored.variant] = (scored, execution)
+            if recordings is not None:
+                record_execution(recordings / f"{task}__{name}__{scored.variant}.rrd",
+                                 execution, scored, config.eps_d)
+        if len(processed) > 1:
+            for v in variants:
+                notes[v] = (notes.get(v, "") + f" planned segment 0 of {len(processed)}").strip()
+    if recordings is not None:
+        record_demonstration(recordings / f"{task}__{name}__unassisted.rrd", demo, processed,
+                             config.eps_d, context)
+    for variant in ("transfer", "support"):
+        condition = f"assisted_{variant}"
+        if variant not in variants:
+            rows.append(StudyRow(task, name, condition, variant, feasible=False,
+                                 note="not planned for this item (thesis Table 7.1)"))
+        elif variant not in best:
+            rows.append(StudyRow(task, name, condition, variant, feasible=False,
+                                 note=notes.get(variant, "no plan")))
+        else:
+            plan, execution = best[variant]
+            rows.append(StudyRow.scored(
+                task, name, condition, variant, plan.scores, feasible=plan.feasible,
+                off_body=execution.off_body, safe=plan.safe,
+                robot_penetration=execution.robot_penetration, stance=plan.stance,
+                note=notes.get(variant, "")))
+    chosen = choose_assisted(rows[1:])
+    if chosen is not None:
+        rows.append(chosen.as_assisted())
+        if videos is not None and index == 0:
+            write_video(videos / f"{task}.mp4", demo, chosen.variant, best[chosen.variant][1],
+                        context)
+    else:
+        rows.append(StudyRow(task, name, "assisted", "", feasible=False,
+                             note="no assisted variant produced a plan"))
+    return rows
