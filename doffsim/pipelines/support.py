@@ -40,7 +40,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -183,7 +183,7 @@ class SupportSolution:
     result: OptimizationResult
 
 
-class PersonMotion:
+class PersonMotion(NamedTuple):
     """The person's nominal motion out of the held item (step 2 of :func:`build_support`).
 
     Attributes:
@@ -198,12 +198,14 @@ class PersonMotion:
         ik_rotation_error: Worst tracking error, orientation [rad].
     """
 
-    def __init__(self, q_human0: np.ndarray, q_nominal: np.ndarray, T_stance_body: np.ndarray,
-                 changepoint: int, fixed: tuple[int, ...], offset_map: np.ndarray,
-                 ik_error: float, ik_rotation_error: float) -> None:
-        self.q_human0, self.q_nominal, self.T_stance_body = q_human0, q_nominal, T_stance_body
-        self.changepoint, self.fixed, self.offset_map = changepoint, fixed, offset_map
-        self.ik_error, self.ik_rotation_error = ik_error, ik_rotation_error
+    q_human0: np.ndarray
+    q_nominal: np.ndarray
+    T_stance_body: np.ndarray
+    changepoint: int
+    fixed: tuple[int, ...]
+    offset_map: np.ndarray
+    ik_error: float
+    ik_rotation_error: float
 
 
 def _smoothed(q: np.ndarray, width: int) -> np.ndarray:

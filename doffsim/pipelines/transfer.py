@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import mujoco
 import numpy as np
@@ -74,6 +74,7 @@ from doffsim.plan.plan import Plan
 from doffsim.process.hold import RobotHold
 from doffsim.process.processed import ProcessedSegment
 from doffsim.scene.grasp import GraspEvent
+from doffsim.scene.handle import SceneHandle
 from doffsim.scene.names import PPE_PREFIX
 from doffsim.stance import Stance, stance_to_world
 from doffsim.validation import FrozenMap
@@ -164,7 +165,7 @@ class TransferSolution:
     result: OptimizationResult
 
 
-class RemovalTargets:
+class RemovalTargets(NamedTuple):
     """The removal as the robot's tools should follow it (step 1 of :func:`build_transfer`).
 
     Attributes:
@@ -177,10 +178,10 @@ class RemovalTargets:
             stance frame (n_removal, 4, 4).
     """
 
-    def __init__(self, T_part_tool: Mapping[str, np.ndarray], T_stance_body: np.ndarray,
-                 T_body_part: np.ndarray, tools: Mapping[str, np.ndarray]) -> None:
-        self.T_part_tool, self.T_stance_body = T_part_tool, T_stance_body
-        self.T_body_part, self.tools = T_body_part, tools
+    T_part_tool: Mapping[str, np.ndarray]
+    T_stance_body: np.ndarray
+    T_body_part: np.ndarray
+    tools: Mapping[str, np.ndarray]
 
 
 def start_from(T_body_part: np.ndarray, T_body_part_start: np.ndarray) -> np.ndarray:
@@ -317,7 +318,7 @@ def removal_joints(ik: ArmIK, hold: RobotHold, targets: RemovalTargets,
 
 
 def _rest_scene(processed: ProcessedSegment, hold: RobotHold,
-                context: RunContext) -> tuple[mujoco.MjModel, object, mujoco.MjData]:
+                context: RunContext) -> tuple[mujoco.MjModel, SceneHandle, mujoco.MjData]:
     """The demonstration's scene with the person at the rest posture (kinematics only)."""
     model, handle = context.scene(processed.subject.anthropometry, processed.demo_stance,
                                   ppe=processed.task, tools=hold.tools)
