@@ -17,8 +17,8 @@ import os
 
 from tqdm import tqdm
 
-from doffsim.study.report import read_scores, summary_lines
-from doffsim.study import StudyConfig, run_study
+from doffsim.study import StudyConfig, read_scores, run_study
+from doffsim.study.report import summary_lines
 
 #: The study: ten subjects, the five items of Table 7.1, the thesis' margins.
 CONFIG = StudyConfig(
