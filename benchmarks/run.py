@@ -130,7 +130,6 @@ def ik_figures(put) -> None:
     from doffsim.ik import arm as ik_module
     from doffsim.ik.arm import JOINT_SPEEDS, ArmIK, _collision_pairs
     from doffsim.ik.qp import solve_ik_velocity
-    from doffsim.pipelines.common import arm_home
     from doffsim.robot import names
 
     tools = {"left": "gripper", "right": "gripper"}
@@ -140,7 +139,7 @@ def ik_figures(put) -> None:
         mink.CollisionAvoidanceLimit(stock.model, _collision_pairs(stock.model),
                                      minimum_distance_from_collisions=0.01,
                                      collision_detection_distance=0.05)]
-    q0 = {arm: arm_home(ik, arm) for arm in names.ARMS}
+    q0 = {arm: ik.home_joints(arm) for arm in names.ARMS}
     # A reachable target 1.7 rad of shoulder travel away: the joint speed
     # limit keeps every iteration of the budget busy (no convergence, no stall).
     q_far = q0["right"] + np.array([-1.2, 0.6, 0.0, -0.8, 0.0, 0.0, 0.0])

@@ -19,7 +19,6 @@ when given none.
 from __future__ import annotations
 
 import copy
-from collections import OrderedDict
 from collections.abc import Mapping
 
 from doffsim.ergonomics.cost_field import COST_FIELD_DIMS, RebaCostField
@@ -35,6 +34,7 @@ from doffsim.robot.baxter import check_tools
 from doffsim.scene.build import Scene, build_scene, resolve_subject
 from doffsim.scene.tasks import TASK_TOOLS
 from doffsim.stance import Stance
+from doffsim.validation import BoundedMemo
 
 #: Compiled scenes a context keeps (each a few MB); a study unit builds 4-5
 #: distinct ones, and the support pipeline tries up to 16 stances.
@@ -55,7 +55,7 @@ class RunContext:
             raise InvalidValueError(
                 f"scene_capacity must be an integer >= 0; got {scene_capacity!r}")
         self.scene_capacity = scene_capacity
-        self._scenes: OrderedDict[tuple, Scene] = OrderedDict()
+        self._scenes = BoundedMemo(scene_capacity)
         self._designs: dict[tuple[str, Anthropometry], PpeDesign] = {}
         self._ik: dict[tuple[tuple[str, str], ...], ArmIK] = {}
         self._maps: dict[tuple, ReachabilityMap] = {}
@@ -83,14 +83,7 @@ class RunContext:
             design = self.ppe_design(ppe, anthropometry) if ppe is not None else None
             kept = build_scene(anthropometry, stance, ppe, chosen, design=design)
             self.compiled += 1
-            if self.scene_capacity:
-                self._scenes[key] = kept
-                while len(self._scenes) > self.scene_capacity:
-                    self._scenes.popitem(last=False)
-            else:
-                return kept
-        else:
-            self._scenes.move_to_end(key)
+            self._scenes.put(key, kept)
         return Scene(copy.copy(kept.model), kept.handle)
 
     def ppe_design(self, name: str, anthropometry: Anthropometry) -> PpeDesign:

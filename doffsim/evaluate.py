@@ -221,6 +221,12 @@ def choose_plan(
     return choose(plans, rank=lambda p: p.score)
 
 
+def _cell(scores: Scores | None, name: str) -> float:
+    """One score for the table (NaN where there is none)."""
+    value = None if scores is None else getattr(scores, name)
+    return np.nan if value is None else value
+
+
 def candidate_table(plans: Sequence[Plan]) -> str:
     """A terminal table of candidate plans and their scores."""
     head = (f"{'#':>2}  {'variant':9} {'S':>9} {'E_reba':>8} {'E_rula':>8} {'lambda':>8} "
@@ -228,15 +234,10 @@ def candidate_table(plans: Sequence[Plan]) -> str:
     rows = [head, "-" * len(head)]
     for i, p in enumerate(plans):
         s = p.scores
-
-        def value(name: str, s: Scores | None = s) -> float:
-            v = None if s is None else getattr(s, name)
-            return np.nan if v is None else v
-
         rows.append(
-            f"{i:>2}  {p.variant:9} {p.score:9.3f} {value('effort_reba'):8.3f} "
-            f"{value('effort_rula'):8.3f} {value('hands_to_face'):8.3f} "
-            f"{value('manipulability'):8.3f} {p.duration:7.2f} "
+            f"{i:>2}  {p.variant:9} {p.score:9.3f} {_cell(s, 'effort_reba'):8.3f} "
+            f"{_cell(s, 'effort_rula'):8.3f} {_cell(s, 'hands_to_face'):8.3f} "
+            f"{_cell(s, 'manipulability'):8.3f} {p.duration:7.2f} "
             f"{'yes' if p.off_body else 'no':>4} "
             f"{'yes' if p.safe else 'NO':>5} {'yes' if p.feasible else 'no':>8}")
     return "\n".join(rows)

@@ -1,4 +1,4 @@
-"""Argument checks shared by doffsim's numerical functions.
+"""Argument checks shared by doffsim's numerical functions, and the containers results use.
 
 Each check returns a clean float or float64 array, or raises
 :class:`~doffsim.errors.InvalidValueError` naming the argument, what was
@@ -6,6 +6,9 @@ given and what is accepted.
 """
 
 from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Hashable
 
 import numpy as np
 
@@ -97,3 +100,39 @@ class FrozenMap(dict):
 
     def __repr__(self) -> str:
         return f"FrozenMap({dict.__repr__(self)})"
+
+
+class BoundedMemo:
+    """Answers remembered by their question, the least recently used forgotten first.
+
+    The memo of an object a run owns (an IK's solves, a context's scenes),
+    never of a module.
+
+    Args:
+        capacity: How many are kept (0: none).
+    """
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = int(capacity)
+        self._items: OrderedDict[Hashable, object] = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def get(self, key: Hashable) -> object | None:
+        """The answer remembered for ``key``, or None."""
+        if key not in self._items:
+            return None
+        self._items.move_to_end(key)
+        return self._items[key]
+
+    def put(self, key: Hashable, value: object) -> None:
+        """Remembers an answer (and forgets the least recently used beyond the capacity)."""
+        self._items[key] = value
+        self._items.move_to_end(key)
+        while len(self._items) > self.capacity:
+            self._items.popitem(last=False)
+
+    def clear(self) -> None:
+        """Forgets every answer."""
+        self._items.clear()

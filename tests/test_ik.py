@@ -12,12 +12,12 @@ from doffsim.ik.arm import (
     PAIR_STILL_STEP,
     STALL_WINDOW,
     ArmIK,
-    SolveMemo,
     _collision_pairs,
 )
 from doffsim.ik.limits import JointBoxLimit, NearCollisionLimit
 from doffsim.ik.qp import IkSolveError, PostureTask, solve_ik_velocity
 from doffsim.robot import names
+from doffsim.validation import BoundedMemo
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +134,7 @@ def test_a_repeated_solve_is_remembered_and_copied(ik):
 
 
 def test_a_memo_forgets_the_least_recently_used_first():
-    memo = SolveMemo(capacity=2)
+    memo = BoundedMemo(capacity=2)
     memo.put(("a",), 1)
     memo.put(("b",), 2)
     assert memo.get(("a",)) == 1  # a is now the most recent

@@ -10,7 +10,8 @@ default Baxter's bent ``home`` pose (q = 0 is a straight, singular arm).
 
 A solve gives up early once it stalls (:data:`STALL_WINDOW`), a two-arm
 solve once its joints stand still (:data:`PAIR_STILL_STEP`), and each
-:class:`ArmIK` remembers its solves (:class:`SolveMemo`): a run keeps one
+:class:`ArmIK` remembers its solves (a
+:class:`~doffsim.validation.BoundedMemo`): a run keeps one
 ArmIK per tool choice (:class:`doffsim.context.RunContext`), so the transfer
 and support pipelines, which search the same stances for the same first
 grasp pose, solve each question once.
@@ -20,7 +21,7 @@ Build (``ArmIK``) and solve (``ArmIK.solve``) are separate.
 
 from __future__ import annotations
 
-from collections import OrderedDict, deque
+from collections import deque
 from collections.abc import Mapping
 from typing import NamedTuple
 
@@ -35,7 +36,7 @@ from doffsim.ik.qp import PostureTask, solve_ik_velocity
 from doffsim.robot import names
 from doffsim.robot.baxter import check_tools, home_configuration, load_baxter_spec
 from doffsim.scene.handle import descends
-from doffsim.validation import FrozenMap, real_array
+from doffsim.validation import BoundedMemo, FrozenMap, real_array
 
 #: Convergence: 1 mm and 0.01 rad (the Baxter model's FK tolerance).
 POSITION_TOLERANCE = 1e-3
@@ -92,39 +93,6 @@ class IkResult(NamedTuple):
     iterations: int
 
 
-class SolveMemo:
-    """Solves remembered by their question, the least recently used forgotten first.
-
-    Args:
-        capacity: How many are kept.
-    """
-
-    def __init__(self, capacity: int = SOLVE_CACHE_SIZE) -> None:
-        self.capacity = int(capacity)
-        self._items: OrderedDict[tuple, object] = OrderedDict()
-
-    def __len__(self) -> int:
-        return len(self._items)
-
-    def get(self, key: tuple) -> object | None:
-        """The answer remembered for ``key``, or None."""
-        if key not in self._items:
-            return None
-        self._items.move_to_end(key)
-        return self._items[key]
-
-    def put(self, key: tuple, value: object) -> None:
-        """Remembers an answer."""
-        self._items[key] = value
-        self._items.move_to_end(key)
-        while len(self._items) > self.capacity:
-            self._items.popitem(last=False)
-
-    def clear(self) -> None:
-        """Forgets every answer."""
-        self._items.clear()
-
-
 class Stall:
     """Call with each IK iteration's errors; True once it stalls (:data:`STALL_WINDOW`)."""
 
@@ -159,8 +127,8 @@ class ArmIK:
 
     def __init__(self, tools: Mapping[str, str] | None = None) -> None:
         self.tools = check_tools(tools)
-        self.solves = SolveMemo()
-        self.batch_solves = SolveMemo()
+        self.solves = BoundedMemo(SOLVE_CACHE_SIZE)
+        self.batch_solves = BoundedMemo(SOLVE_CACHE_SIZE)
         self._clearance: dict[str, ClearanceBound] = {}
         self.model = load_baxter_spec(self.tools).compile()
         self.configuration = mink.Configuration(self.model)
@@ -258,6 +226,15 @@ class ArmIK:
         self.solves.clear()
         self.batch_solves.clear()
 
+    def home_joints(self, arm: str) -> np.ndarray:
+        """One arm's joints (7,) [rad] in Baxter's home pose."""
+        return self.home[self._qpos[self.check_arm(arm)]].copy()
+
+    def arm_bodies(self, arm: str) -> list[int]:
+        """The bodies that move with one arm: its upper shoulder and everything below."""
+        root = self.model.body(f"{self.check_arm(arm)}_upper_shoulder").id
+        return [b for b in range(self.model.nbody) if descends(self.model, b, root)]
+
     def clearance_bound(self, arm: str) -> ClearanceBound:
         """The batched culling of one arm's collision pairs, the other arm at home (built once).
 
@@ -265,11 +242,9 @@ class ArmIK:
         pairs; its distance grid takes about a second to build.
         """
         if self.check_arm(arm) not in self._clearance:
-            root = self.model.body(f"{arm}_upper_shoulder").id
-            bodies = [b for b in range(self.model.nbody) if descends(self.model, b, root)]
             limit = self.collision_limit
             self._clearance[arm] = ClearanceBound(
-                self.model, self.home, bodies,
+                self.model, self.home, self.arm_bodies(arm),
                 [(int(a), int(b)) for a, b in limit.geom_id_pairs],
                 limit.collision_detection_distance)
         return self._clearance[arm]

@@ -177,8 +177,7 @@ class BatchArmIK:
         ik.check_arm(arm)
         self.ik, self.arm = ik, arm
         model = ik.model
-        root = model.body(f"{arm}_upper_shoulder").id
-        bodies = [b for b in range(model.nbody) if descends(model, b, root)]
+        bodies = ik.arm_bodies(arm)
         self._bodies = bodies
         slot = {b: k for k, b in enumerate(bodies)}
         self._parent = [slot.get(int(model.body_parentid[b]), -1) for b in bodies]
@@ -186,7 +185,7 @@ class BatchArmIK:
         data.qpos[:] = ik.home
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)  # mj_jac of the other arm's bodies at home
-        top = int(model.body_parentid[root])
+        top = int(model.body_parentid[bodies[0]])  # above the upper shoulder
         self._R_top, self._p_top = data.xmat[top].reshape(3, 3).copy(), data.xpos[top].copy()
         joints = names.arm_joints(arm)
         qadr = np.array([model.joint(j).qposadr[0] for j in joints])

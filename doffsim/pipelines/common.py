@@ -75,11 +75,6 @@ def robot_columns(arm: str) -> slice:
     return slice(start, start + 7)
 
 
-def arm_home(ik: ArmIK, arm: str) -> np.ndarray:
-    """One arm's joints in Baxter's home pose (7,) [rad]."""
-    return ik.home[[ik.model.joint(j).qposadr[0] for j in robot_names.arm_joints(arm)]]
-
-
 def joint_speed_ratio(q: np.ndarray, dt: float) -> float:
     """Largest joint speed of a path (n, 7k), frames ``dt`` [s] apart, over its limit."""
     limits = np.tile(JOINT_SPEED_LIMITS, q.shape[1] // 7)

@@ -40,7 +40,6 @@ from doffsim.pipelines.approach import (
 from doffsim.pipelines.capsules import body_geoms
 from doffsim.pipelines.common import (
     JOINT_SPEED_LIMITS,
-    arm_home,
     drop_pose,
     part_to_tool,
     robot_columns,
@@ -233,7 +232,7 @@ class RobotPlanner:
                               q_init=q_init.get(arm), max_iterations=400)
             q_hold[arm] = result.q
             hold_error = max(hold_error, result.position_error)
-        home = {arm: arm_home(ik, arm) for arm in robot_names.ARMS}
+        home = {arm: ik.home_joints(arm) for arm in robot_names.ARMS}
         q_robot_hold = np.concatenate([q_hold.get(arm, home[arm]) for arm in robot_names.ARMS])
         approach = approach_trajectory(ik, q_hold, self.dt)
         check = PathCheck(model, handle, arms)

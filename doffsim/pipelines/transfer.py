@@ -50,7 +50,6 @@ from doffsim.pipelines.common import (
     IK_TOLERANCE,
     JOINT_SPEED_LIMITS,
     SPEED_SLACK,
-    arm_home,
     ik_path,
     joint_speed_ratio,
     pair_path,
@@ -307,7 +306,7 @@ def removal_joints(ik: ArmIK, hold: RobotHold, targets: RemovalTargets,
         lead, other = arms[-1], arms[0]
         T_lead_other = geometry.inverse(targets.T_part_tool[lead]) @ targets.T_part_tool[other]
         if q_start[lead] is None:
-            q_start = {a: arm_home(ik, a) for a in arms}
+            q_start = {a: ik.home_joints(a) for a in arms}
         joints, worst = pair_path(ik, arms, world[lead], T_lead_other, q_start)
         return index, joints, worst
     joints, worst = {}, 0.0

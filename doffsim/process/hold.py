@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from doffsim import geometry
-from doffsim.errors import DoffsimError, InvalidValueError
+from doffsim.errors import DoffsimError
 from doffsim.robot import names as robot_names
 from doffsim.scene.handle import SceneHandle
 from doffsim.scene.names import PPE_PREFIX
@@ -76,8 +76,8 @@ def held_part(model: mujoco.MjModel, handle: SceneHandle, sites: Mapping[str, st
 
 def robot_hold(task: str, model: mujoco.MjModel, handle: SceneHandle,
                part_poses: Mapping[str, np.ndarray], frames: slice,
-               T_world_body: np.ndarray) -> RobotHold:
-    """The robot's hold of one phase.
+               T_world_body: np.ndarray) -> RobotHold | None:
+    """The robot's hold of one phase; None where the robot holds nothing the demonstration records.
 
     Args:
         task: The item.
@@ -89,20 +89,20 @@ def robot_hold(task: str, model: mujoco.MjModel, handle: SceneHandle,
         frames: The phase's frames of the demonstration.
         T_world_body: The target body's world poses over the phase (n_seg, 4, 4).
 
+    Returns:
+        The hold, or None for a scene without the item, an item without
+        robot grasp sites, or a demonstration that does not record the part
+        they lie on (its motion is then unknown).
+
     Raises:
-        InvalidValueError: For an item without robot grasp sites, or a
-            demonstration that does not record the held part.
         DoffsimError: If the item's sites lie on different parts.
     """
-    if task not in ROBOT_GRASP_SITES:
-        raise InvalidValueError(
-            f"task {task!r} has no robot grasp sites; valid: {', '.join(ROBOT_GRASP_SITES)}")
+    if handle.ppe_item is None or task not in ROBOT_GRASP_SITES:
+        return None
     sites = dict(ROBOT_GRASP_SITES[task])
     part = held_part(model, handle, sites)
     if part not in part_poses:
-        raise InvalidValueError(
-            f"the demonstration does not record the {task}'s part {part!r} that the robot "
-            f"holds; it records {', '.join(part_poses)}")
+        return None
     T_part_site = {}
     for arm, site in sites.items():
         s = handle.ppe_item.grasp_sites[site]

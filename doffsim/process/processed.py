@@ -14,7 +14,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import mujoco
 import numpy as np
 
 from doffsim import geometry
@@ -36,7 +35,7 @@ from doffsim.process.critical_points import (
     CriticalPoints,
     find_critical_points,
 )
-from doffsim.process.hold import RobotHold, held_part, robot_hold
+from doffsim.process.hold import RobotHold, robot_hold
 from doffsim.process.target_body import (
     BodyPoses,
     _full_configuration,
@@ -45,8 +44,6 @@ from doffsim.process.target_body import (
     compute_body_poses,
 )
 from doffsim.scene.build import Scene
-from doffsim.scene.handle import SceneHandle
-from doffsim.scene.tasks import ROBOT_GRASP_SITES
 from doffsim.segment import MIN_DURATION, Segment, segment_demonstration
 from doffsim.stance import Stance
 from doffsim.validation import FrozenMap, frozen, real_array, real_scalar
@@ -183,7 +180,6 @@ def purify_motion(T_world_body: object, T_world_part: object) -> Purified:
     )
 
 
-
 def _part_index(demo: Demonstration, part: str) -> int:
     try:
         return tuple(demo.part_names).index(part)
@@ -264,9 +260,10 @@ def _process(
     )
     critical = CriticalPoints(removal_cps, changepoint + placement_cps)
     q = np.asarray(demo.human_qpos, dtype=np.float64)
-    hold = None
-    if handle.ppe_item is not None and _held_part_recorded(demo, model, handle):
-        hold = robot_hold(demo.task, model, handle, demo_part_poses(demo), frames, T_world_body)
+    part_poses = np.asarray(demo.part_poses)
+    hold = robot_hold(demo.task, model, handle,
+                      {part: part_poses[:, k] for k, part in enumerate(demo.part_names)},
+                      frames, T_world_body)
     return ProcessedSegment(
         segment=segment,
         times=frozen(times),
@@ -294,19 +291,6 @@ def _process(
         opened_ties=ties_opened_before(demo.ppe_state, segment.start_index),
         hold=hold,
     )
-
-
-def demo_part_poses(demo: Demonstration) -> dict[str, np.ndarray]:
-    """Part name -> its world poses over the demonstration (n, 4, 4), views of ``part_poses``."""
-    poses = np.asarray(demo.part_poses)
-    return {part: poses[:, k] for k, part in enumerate(demo.part_names)}
-
-
-def _held_part_recorded(demo: Demonstration, model: mujoco.MjModel, handle: SceneHandle) -> bool:
-    """Whether the demonstration records the part the robot would hold (its sites' body)."""
-    if demo.task not in ROBOT_GRASP_SITES:
-        return False
-    return held_part(model, handle, ROBOT_GRASP_SITES[demo.task]) in demo.part_names
 
 
 def _scene(demo: Demonstration, context: RunContext) -> Scene:
