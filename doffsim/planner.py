@@ -206,6 +206,10 @@ def plan_segment(
         show: Shows the operator the candidates.
         context: The run's caches (default a fresh one).
     """
+    if not isinstance(processed, ProcessedSegment):
+        raise InvalidValueError(
+            "plan_segment takes a ProcessedSegment (doffsim.process_demonstration(demo)[k]); "
+            f"got {type(processed).__name__}")
     context = context_or_new(context)
     candidates, executions, failures, setups, solutions = [], [], {}, {}, {}
     for variant, result in zip(settings.variants,

@@ -13,11 +13,14 @@ from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.io import load_demonstration, save_demonstration
 from doffsim.demo.subjects import subject_from_name
 from doffsim.demo.types import Demonstration
+from doffsim.errors import InvalidValueError
 from doffsim.evaluate import choose_plan
 from doffsim.execute.execution import execute_plan
 from doffsim.human.names import JOINTS
 from doffsim.ik.stance_grid import StanceGrid
 from doffsim.metrics.score import candidate_score
+from doffsim.pipelines.support import build_support
+from doffsim.pipelines.transfer import build_transfer
 from doffsim.plan.io import load_plan
 from doffsim.plan.plan import ROBOT_JOINTS, Plan
 from doffsim.planner import PlannerSettings, plan_demonstration, plan_segment
@@ -231,3 +234,13 @@ def test_bad_study_settings():
         StudyConfig(eps_e=math.nan)
     with pytest.raises(DoffsimError, match="jobs"):
         run_study(StudyConfig(subjects=1, tasks=("goggles",)), "/tmp/never", jobs=0)
+
+
+def test_a_pipeline_given_a_demonstration_says_what_it_takes(demo):
+    # The pipelines take the processed segment (the old calls passed the demonstration too).
+    with pytest.raises(InvalidValueError, match=r"ProcessedSegment.*got Demonstration"):
+        build_transfer(demo)
+    with pytest.raises(InvalidValueError, match=r"ProcessedSegment.*got Demonstration"):
+        build_support(demo)
+    with pytest.raises(InvalidValueError, match=r"ProcessedSegment.*got Demonstration"):
+        plan_segment(demo, 0)

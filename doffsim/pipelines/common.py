@@ -16,7 +16,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from doffsim.context import RunContext
-from doffsim.errors import DoffsimError
+from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.ik.arm import JOINT_SPEEDS, ArmIK
 from doffsim.ik.reachability import ReachabilityMap
 from doffsim.ik.stance_grid import StanceGrid
@@ -49,9 +49,14 @@ def require_hold(processed: ProcessedSegment, variant: str) -> RobotHold:
     """The segment's robot hold.
 
     Raises:
+        InvalidValueError: If ``processed`` is not a ProcessedSegment.
         DoffsimError: If the segment has none (the demonstration does not
             record the part the robot holds).
     """
+    if not isinstance(processed, ProcessedSegment):
+        raise InvalidValueError(
+            f"the {variant} pipeline takes a ProcessedSegment "
+            f"(doffsim.process_demonstration(demo)[k]); got {type(processed).__name__}")
     if processed.hold is None:
         raise DoffsimError(
             f"{processed.task}: no {variant} plan: the demonstration does not record the part "

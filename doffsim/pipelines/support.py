@@ -343,8 +343,8 @@ def build_support(
             lets the robot reach the grasp.
     """
     context = context_or_new(context)
-    cp = _check_removal(processed)
     hold = require_hold(processed, "support")
+    cp = _check_removal(processed)
     targets = hold_targets(processed, hold)
     motion = person_motion(processed, hold, cp)
     robot, tried, search = choose_stance(processed, targets, motion, stance, grid, reach_map,
