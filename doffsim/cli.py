@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import math
 import os
 import subprocess
 import sys
@@ -21,10 +22,12 @@ from tqdm import tqdm
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.io import load_demonstration, save_demonstration
 from doffsim.demo.subjects import subject_from_name
-from doffsim.errors import DoffsimError, InvalidValueError
+from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.evaluate import candidate_table, evaluated
 from doffsim.execute.execution import execute_plan
+from doffsim.paths import check_output_path
 from doffsim.plan.io import load_plan, save_plan
+from doffsim.plan.plan import VARIANTS
 from doffsim.plan.scores import checks_to_numbers
 from doffsim.planner import (
     PlannerSettings,
@@ -35,16 +38,19 @@ from doffsim.planner import (
 )
 from doffsim.ppe import PPE_ITEMS
 from doffsim.ppe.state import ON_BODY, ppe_state
+from doffsim.robot.baxter import check_tools
 from doffsim.robot.meshes import convert_baxter_meshes
+from doffsim.robot.names import ARMS, TOOLS
 from doffsim.scene.build import build_scene
 from doffsim.scene.names import BIN_PREFIX, HUMAN_PREFIX, PPE_PREFIX
 from doffsim.scene.simulate import step_checked
 from doffsim.segment import segment_demonstration
+from doffsim.stance import Stance
 from doffsim.study import StudyConfig, read_scores, run_study
 from doffsim.study.report import summary_lines
 from doffsim.viz.plots import plot_cost_history, plot_stance_grid
 from doffsim.viz.record import record_scene
-from doffsim.viz.render import render_image, save_png
+from doffsim.viz.render import VIEWS, render_image, save_png
 
 
 class _Parser(argparse.ArgumentParser):
@@ -52,29 +58,79 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+#: Longest ``doffsim scene --seconds`` [s]: an hour of simulated time.
+MAX_SCENE_SECONDS = 3600.0
+#: Largest rendered picture side [pixels] (MuJoCo's offscreen buffer grows to it).
+MAX_PICTURE_SIDE = 8192
+
+
+def _names(option: str, text: str, choices: Sequence[str] | None = None) -> tuple[str, ...]:
+    """A strict comma-separated list: no empty item, no repeat, each among ``choices``."""
+    items = tuple(part.strip() for part in text.split(","))
+    for k, item in enumerate(items):
+        if not item:
+            raise InvalidValueError(f"{option} {text!r}: item {k + 1} is empty; use a comma-"
+                                    "separated list" + (f" of {', '.join(choices)}"
+                                                        if choices else ""))
+        if choices is not None and item not in choices:
+            raise InvalidValueError(f"{option} {text!r}: {item!r} is not one of "
+                                    f"{', '.join(choices)}")
+        if item in items[:k]:
+            raise InvalidValueError(f"{option} {text!r}: {item!r} appears more than once")
+    return items
+
+
 def _tools(text: str) -> dict[str, str]:
-    """``"left=gripper,right=suction"`` -> {"left": "gripper", "right": "suction"}."""
+    """``"left=gripper,right=suction"`` -> {"left": "gripper", "right": "suction"} (strict)."""
     out = {}
-    for part in filter(None, text.split(",")):
-        arm, sep, tool = part.partition("=")
-        if not sep:
-            raise InvalidValueError(f"--tools {text!r}: use arm=tool pairs, e.g. right=suction")
-        out[arm.strip()] = tool.strip()
+    for part in _names("--tools", text):
+        arm, sep, tool = (s.strip() for s in part.partition("="))
+        if not sep or not arm or not tool:
+            raise InvalidValueError(f"--tools {text!r}: {part!r} is not an arm=tool pair; use "
+                                    f"e.g. right=suction (arms {', '.join(ARMS)}, tools "
+                                    f"{', '.join(TOOLS)})")
+        if arm in out:
+            raise InvalidValueError(f"--tools {text!r}: the {arm} arm is given a tool twice")
+        out[arm] = tool
+    check_tools(out)
     return out
 
 
+def _number(option: str, value: float, lo: float, hi: float) -> float:
+    """``value`` if it is finite and in [lo, hi], else one line naming the option."""
+    if not math.isfinite(value) or not lo <= value <= hi:
+        raise InvalidValueError(f"{option} {value!r}: must be a finite number in [{lo:g}, {hi:g}]")
+    return value
+
+
+def _count(option: str, value: int | None, lo: int, hi: int | None = None) -> None:
+    """Raises unless ``value`` (if given) is an integer in [lo, hi]."""
+    if value is not None and (value < lo or (hi is not None and value > hi)):
+        bound = f"in [{lo}, {hi}]" if hi is not None else f">= {lo}"
+        raise InvalidValueError(f"{option} {value}: must be an integer {bound}")
+
+
 def _cmd_scene(args: argparse.Namespace) -> int:
+    seconds = _number("--seconds", args.seconds, 0.0, MAX_SCENE_SECONDS)
+    _count("--width", args.width, 16, MAX_PICTURE_SIDE)
+    _count("--height", args.height, 16, MAX_PICTURE_SIDE)
+    if args.view is not None and args.view not in VIEWS:
+        raise unknown_name("view (--view)", args.view, VIEWS)
+    if args.render is not None:
+        check_output_path(args.render, "picture (--render)")
+    if args.ppe is not None and args.ppe not in PPE_ITEMS:
+        raise unknown_name("PPE item (--ppe)", args.ppe, PPE_ITEMS)
     model, handle = build_scene(
         args.subject,
-        args.stance,
+        Stance.parse(args.stance),
         ppe=args.ppe,
-        tools=_tools(args.tools) if args.tools else None,
+        tools=_tools(args.tools) if args.tools is not None else None,
         robot_meshes=args.meshes,
     )
     data = mujoco.MjData(model)
     handle.reset(model, data)
-    if args.seconds > 0:
-        step_checked(model, data, round(args.seconds / model.opt.timestep))
+    if seconds > 0:
+        step_checked(model, data, round(seconds / model.opt.timestep))
     subject = handle.subject
     worn = ""
     if handle.ppe_item is not None:
@@ -90,7 +146,7 @@ def _cmd_scene(args: argparse.Namespace) -> int:
         + ", ".join(f"{arm}={ids.tool}" for arm, ids in handle.arms.items())
         + worn
     )
-    if args.render:
+    if args.render is not None:
         stance = np.array([handle.stance.x, handle.stance.y])
         lookat = np.array([*(0.5 * stance), 1.0])
         view = args.view
@@ -126,6 +182,10 @@ def _subject(text: str, seed: int):
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    if args.task not in PPE_ITEMS:
+        raise unknown_name("PPE item", args.task, PPE_ITEMS)
+    _count("--seed", args.seed, 0)
+    check_output_path(args.out, "demonstration file (--out)")
     subject = _subject(args.subject, args.seed)
     demo = generate_demonstration(args.task, subject)
     path = save_demonstration(demo, args.out)
@@ -142,18 +202,20 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _settings(args: argparse.Namespace):
-    variants = tuple(v.strip() for v in args.variants.split(",") if v.strip())
+    variants = _names("--variants", args.variants, VARIANTS)
     workers = default_workers(variants) if args.workers is None else args.workers
     return PlannerSettings(variants=variants, population=args.population,
                            iterations=args.iterations, seed=args.seed, workers=workers)
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
+    settings = _settings(args)  # every option checked before the file is read
+    out = check_output_path(args.out, "plan file (--out)")
     demo = load_demonstration(args.demo)
     print(f"planning {demo.task} by {demo.subject.name} ({demo.n_frames} frames)", flush=True)
-    results = plan_demonstration(demo, _settings(args), pick=args.pick)
+    results = plan_demonstration(demo, settings, pick=args.pick)
     print(summary(results))
-    paths = segment_paths(Path(args.out), len(results))
+    paths = segment_paths(out, len(results))
     wrote = 0
     for result, path in zip(results, paths, strict=True):
         if result.plan is not None:
@@ -177,6 +239,8 @@ def _plot_segment(result, path) -> None:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
+    if args.rrd is not None:
+        check_output_path(args.rrd, "recording (--rrd)")
     plan = load_plan(args.plan)
     execution = execute_plan(plan)
     scored = evaluated(plan, execution)
@@ -187,7 +251,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     print(f"safety: min head clearance {execution.safety.min_head_clearance:.3f} m, "
           f"tool speed near head {execution.safety.max_tool_speed_near_head:.3f} m/s, "
           f"unsafe regions: {', '.join(unsafe) or 'none'}")
-    if args.rrd:
+    if args.rrd is not None:
         markers = {}
         for grasper in sorted({e.grasper for e in plan.events}):
             events = [e for e in plan.events if e.grasper == grasper]
@@ -201,21 +265,27 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
-    tasks = tuple(t.strip() for t in args.tasks.split(",") if t.strip()) if args.tasks else (
-        PPE_ITEMS)
+    tasks = _names("--tasks", args.tasks, PPE_ITEMS) if args.tasks is not None else PPE_ITEMS
     config = StudyConfig(subjects=args.subjects, tasks=tasks, seed=args.seed, eps_d=args.eps_d,
                          eps_e=args.eps_e, population=args.population,
                          iterations=args.iterations, record=not args.no_record)
-    out = Path(args.out) if args.out else Path("results") / datetime.datetime.now().strftime(
-        "%Y%m%d-%H%M%S")
+    _count("--jobs", args.jobs, 1)
+    if args.out is not None and not args.out.strip():
+        raise InvalidValueError("--out '': name the study's folder, e.g. results/run1")
+    out = Path(args.out) if args.out is not None else Path("results") / (
+        datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
+    args.study_out = out  # for the interrupt's message
     print(f"study: {config.subjects} subjects x {', '.join(config.tasks)} -> {out}", flush=True)
 
     def progress(total: int, initial: int):
         return tqdm(total=total, initial=initial, unit="unit", desc="subjects x items")
 
+    def notify(line: str) -> None:
+        print(f"doffsim experiment: {line}", file=sys.stderr, flush=True)
+
     jobs = args.jobs if args.jobs is not None else max(1, os.cpu_count() or 1)
     scores = run_study(config, out, jobs=jobs, resume=args.resume, progress=progress,
-                       video=args.video)
+                       video=args.video, notify=notify)
     for line in summary_lines(read_scores(scores), config.tasks):
         print(line)
     failures = out / "failures.txt"
@@ -235,6 +305,8 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_baxter_meshes(args: argparse.Namespace) -> int:
+    if args.out is not None and not args.out.strip():
+        raise InvalidValueError("--out '': name the cache folder, or leave --out out")
     manifest = convert_baxter_meshes(args.out)
     print(f"wrote {manifest}")
     return 0
@@ -360,14 +432,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupted(args: argparse.Namespace) -> str:
+    """What an interrupted command leaves behind, and how to go on."""
+    out = getattr(args, "study_out", None)
+    if args.command == "experiment" and out is not None:
+        units = len(list((Path(out) / "units").glob("*.json")))
+        return (f"interrupted; {units} finished unit(s) are kept in {out / 'units'}; run the "
+                f"same command with --resume --out {out} to go on")
+    return "interrupted; nothing was written by the unfinished step (run the command again)"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Runs the ``doffsim`` command; returns the exit code."""
+    """Runs the ``doffsim`` command; returns the exit code.
+
+    Errors doffsim anticipates are one line on stderr with exit code 2;
+    Ctrl-C is one line saying what is kept, with exit code 130.
+    """
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
     except DoffsimError as exc:
         print(f"doffsim {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"\ndoffsim {args.command}: {_interrupted(args)}", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -37,6 +37,7 @@ from doffsim.metrics.score import candidate_score
 from doffsim.plan.plan import Plan
 from doffsim.plan.scores import ExecutionChecks, Scores
 from doffsim.scene.handle import SceneHandle
+from doffsim.validation import require
 
 PICKS = ("best", "ask")
 
@@ -56,6 +57,8 @@ def score_motion(model: mujoco.MjModel, handle: SceneHandle, times: np.ndarray,
         arms: The robot arms whose manipulability MS sums (eq. 6.14), over
             the same frames; none: a motion without the robot.
     """
+    require("model", model, mujoco.MjModel)
+    require("handle", handle, SceneHandle)
     efforts = efforts_from_trajectory(model, handle, times, qpos, eps_e=eps_e)
     e_reba, e_rula = efforts["reba"], efforts["rula"]
     lam = hands_to_face_from_trajectory(model, handle, times, qpos, eps_d=eps_d)
@@ -76,6 +79,7 @@ def score_execution(execution: Execution, eps_d: float = DEFAULT_EPS_D,
     λ and E are the person's; MS sums the manipulability of the arms the plan
     uses (the right arm if it names none).
     """
+    require("execution", execution, Execution)
     times = execution.times[: execution.plan_frames]
     return score_motion(execution.model, execution.handle, times, execution.plan_qpos, eps_d,
                         eps_e, arms=execution.plan.arms or ("right",))
@@ -134,6 +138,8 @@ def both_holding_frames(plan: Plan) -> tuple[int, int] | None:
 def evaluated(plan: Plan, execution: Execution, eps_d: float = DEFAULT_EPS_D,
               eps_e: float = DEFAULT_EPS_E) -> Plan:
     """The plan with its scores (margins ε_d [m], ε_e), safety report and checks."""
+    require("plan", plan, Plan)
+    require("execution", execution, Execution)
     return dataclasses.replace(plan, scores=score_execution(execution, eps_d, eps_e),
                                safety=execution.safety, checks=execution_checks(execution))
 
@@ -184,8 +190,15 @@ def choose(candidates: Sequence[C], rank: Callable[[C], object]) -> int:
     Raises:
         InvalidValueError: For no candidates.
     """
+    if isinstance(candidates, (str, bytes)) or not isinstance(candidates, Sequence):
+        raise InvalidValueError(f"candidates must be a sequence of scored plans or study rows; "
+                                f"got {type(candidates).__name__}")
     if not candidates:
         raise InvalidValueError("there are no candidates to choose from")
+    for c in candidates:
+        if not all(hasattr(c, flag) for flag in ("feasible", "off_body", "safe")):
+            raise InvalidValueError(f"a candidate must have feasible, off_body and safe (a Plan "
+                                    f"or a StudyRow); got {type(c).__name__}")
     for _, keep in TIERS:
         pool = [i for i, c in enumerate(candidates) if keep(c)]
         if pool:
@@ -207,9 +220,11 @@ def choose_plan(
     Raises:
         InvalidValueError: For no plans, an unknown pick, or an invalid answer.
     """
+    if isinstance(plans, (str, bytes)) or not isinstance(plans, Sequence):
+        raise InvalidValueError(f"plans must be a sequence of Plan; got {type(plans).__name__}")
     if not plans:
         raise InvalidValueError("there are no candidate plans to choose from")
-    if pick not in PICKS:
+    if not isinstance(pick, str) or pick not in PICKS:
         raise InvalidValueError(f"pick must be one of {', '.join(PICKS)}; got {pick!r}")
     if pick == "ask":
         show(candidate_table(plans))

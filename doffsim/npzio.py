@@ -35,6 +35,7 @@ import numpy as np
 
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.human.anthropometry import Anthropometry
+from doffsim.paths import check_output_path
 
 if TYPE_CHECKING:
     from doffsim.demo.types import Subject
@@ -60,10 +61,12 @@ def check_path(path: object) -> Path:
     """``path`` as a :class:`~pathlib.Path`.
 
     Raises:
-        InvalidValueError: If it is not a ``str`` or ``os.PathLike``.
+        InvalidValueError: If it is not a ``str`` or ``os.PathLike``, or is empty.
     """
     if not isinstance(path, (str, os.PathLike)):
         raise InvalidValueError(f"path must be a str or os.PathLike; got {type(path).__name__}")
+    if not str(os.fspath(path)).strip():
+        raise InvalidValueError("the file path is empty; name a file, e.g. out/result.npz")
     return Path(path)
 
 
@@ -113,9 +116,11 @@ def write_npz(kind: str, path: Path, arrays: Mapping[str, np.ndarray]) -> Path:
         The path written.
 
     Raises:
-        InvalidValueError: If the file cannot be written (missing folder,
-            permissions, full disk).
+        InvalidValueError: For a path :func:`doffsim.paths.check_output_path`
+            refuses (empty, a folder, a device...) or a file that cannot be
+            written (missing folder, permissions, full disk).
     """
+    path = check_output_path(path, f"{kind} file")
     tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
     try:
         # os.open with 0o666 lets the umask set the mode, as for any new file.

@@ -7,10 +7,11 @@ import functools
 import importlib.resources
 import os
 import secrets
+import stat
 from collections.abc import Callable
 from pathlib import Path
 
-from doffsim.errors import DoffsimError
+from doffsim.errors import DoffsimError, InvalidValueError
 
 
 @functools.cache
@@ -50,39 +51,96 @@ def cache_dir() -> Path:
     return path
 
 
-def write_text_atomically(path: str | os.PathLike[str], text: str) -> Path:
+def check_output_path(path: object, what: str = "output file") -> Path:
+    """``path`` as a :class:`~pathlib.Path` that a doffsim writer may replace.
+
+    A writer puts its file next to ``path`` and renames it over ``path``;
+    that is right for a new name or an existing regular file (or a link to
+    one) and wrong for anything else, which the rename would replace.
+
+    Args:
+        path: Where to write.
+        what: What is written, for messages (``"plan file"``, ``"picture"``).
+
+    Raises:
+        InvalidValueError: For a path that is not a ``str`` or
+            ``os.PathLike``, is empty, names a folder (``/``, a trailing
+            separator, an existing folder), names an existing device, FIFO
+            or socket, or sits in something that is not a folder.
+    """
+    if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
+        raise InvalidValueError(
+            f"the {what} path must be a str or os.PathLike; got {type(path).__name__}")
+    text = os.fspath(path)
+    if not isinstance(text, str) or not text.strip():
+        raise InvalidValueError(f"the {what} path is empty; name a file, e.g. out/result")
+    if "\0" in text:
+        raise InvalidValueError(f"the {what} path {text!r} holds a NUL character")
+    if text.endswith(("/", os.sep)) or Path(text).name in ("", ".", ".."):
+        raise InvalidValueError(f"the {what} path {text!r} names a folder, not a file")
+    out = Path(text)
+    try:
+        mode = os.stat(out).st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:  # a parent that is a file, a loop of links, no permission
+        raise InvalidValueError(f"cannot write the {what} {text!r}: {exc.strerror or exc}") from exc
+    if mode is not None and not stat.S_ISREG(mode):
+        kind = ("a folder" if stat.S_ISDIR(mode) else "a character device"
+                if stat.S_ISCHR(mode) else "a block device" if stat.S_ISBLK(mode)
+                else "a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode)
+                else "not a regular file")
+        raise InvalidValueError(f"the {what} path {text!r} is {kind}; doffsim writes only "
+                                "new files or replaces regular ones")
+    parent = out.parent
+    if parent.exists() and not parent.is_dir():
+        raise InvalidValueError(f"cannot write the {what} {text!r}: {parent} is not a folder")
+    return out
+
+
+def write_text_atomically(path: str | os.PathLike[str], text: str,
+                          what: str = "output file") -> Path:
     """Writes a text file so that ``path`` is either the old file or the complete new one.
 
     The text goes to a temporary file in the same folder, is flushed to disk
     and moved over ``path`` with ``os.replace``.
+
+    Raises:
+        InvalidValueError: For a path :func:`check_output_path` refuses, or a
+            file that cannot be written.
     """
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="") as f:
+    def write(tmp: Path) -> None:
+        with open(tmp, "x", encoding="utf-8", newline="") as f:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            tmp.unlink()
-    return path
+
+    return write_atomically(path, write, what, suffix=False)
 
 
-def write_atomically(path: str | os.PathLike[str], write: Callable[[Path], None]) -> Path:
+def write_atomically(path: str | os.PathLike[str], write: Callable[[Path], None],
+                     what: str = "output file", suffix: bool = True) -> Path:
     """Lets ``write(tmp)`` fill a temporary file, then moves it over ``path``.
 
-    The temporary file sits in the same folder and keeps ``path``'s suffix
-    (writers such as ffmpeg choose the format by it); it is removed if
-    ``write`` fails, so ``path`` is either the old file or the complete new one.
+    The temporary file sits in the same folder and, with ``suffix``, keeps
+    ``path``'s suffix (writers such as ffmpeg or matplotlib choose the
+    format by it); it is removed if ``write`` fails, so ``path`` is either
+    the old file or the complete new one.
+
+    Raises:
+        InvalidValueError: For a path :func:`check_output_path` refuses, or
+            an ``OSError`` while writing (missing folder, permissions, full disk).
     """
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.{secrets.token_hex(6)}.tmp{path.suffix}")
+    path = check_output_path(path, what)
+    end = path.suffix if suffix else ""
+    tmp = path.with_name(f".{path.stem if suffix else path.name}.{secrets.token_hex(6)}.tmp{end}")
     try:
         write(tmp)
         os.replace(tmp, path)
+    except OSError as exc:
+        raise InvalidValueError(f"cannot write the {what} {str(path)!r}: "
+                                f"{exc.strerror or exc}") from exc
     finally:
-        with contextlib.suppress(FileNotFoundError):
+        with contextlib.suppress(FileNotFoundError, OSError):
             tmp.unlink()
     return path

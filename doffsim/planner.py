@@ -12,10 +12,8 @@ reason, never silently dropped.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 from collections.abc import Callable, Mapping
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -32,7 +30,8 @@ from doffsim.pipelines.support import build_support, solve_support, support_plan
 from doffsim.pipelines.transfer import build_transfer, solve_transfer, transfer_plan
 from doffsim.plan.plan import VARIANTS, Plan
 from doffsim.process.processed import ProcessedSegment, process_demonstration
-from doffsim.validation import FrozenMap
+from doffsim.processes import spawn_context, worker_setup
+from doffsim.validation import FrozenMap, real_scalar, require
 
 
 @dataclass(frozen=True)
@@ -73,13 +72,42 @@ class PlannerSettings:
     workers: int = 1
 
     def __post_init__(self) -> None:
-        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
-            raise InvalidValueError(f"workers must be an integer >= 1; got {self.workers!r}")
+        if isinstance(self.variants, str) or not isinstance(self.variants, (tuple, list)):
+            raise InvalidValueError(f"variants must be a tuple of names (of {', '.join(VARIANTS)});"
+                                    f" got {self.variants!r}")
+        object.__setattr__(self, "variants", tuple(self.variants))
         for variant in self.variants:
             if variant not in VARIANTS:
                 raise unknown_name("plan variant", variant, VARIANTS)
         if not self.variants:
             raise InvalidValueError("variants must name at least one of " + ", ".join(VARIANTS))
+        if len(set(self.variants)) != len(self.variants):
+            raise InvalidValueError(f"variants must not repeat; got {self.variants}")
+        # CEM keeps at least 2 elites (doffsim.optimize.cem), so it needs 2 candidates.
+        for name, minimum in (("population", 2), ("iterations", 1), ("knots", 1), ("seed", 0),
+                              ("workers", 1)):
+            _check_int(name, getattr(self, name), minimum)
+        if self.nthread is not None:
+            _check_int("nthread", self.nthread, 1, "None (every CPU) or ")
+        if self.time_budget is not None:
+            real_scalar("time_budget", self.time_budget, "None or a number of seconds > 0",
+                        0.0, strict=True)
+        if self.grid is not None and not isinstance(self.grid, StanceGrid):
+            raise InvalidValueError(f"grid must be None or a StanceGrid; got "
+                                    f"{type(self.grid).__name__}")
+        if not isinstance(self.style_noise, bool):
+            raise InvalidValueError(f"style_noise must be True or False; got {self.style_noise!r}")
+        for name in ("eps_d", "eps_e"):
+            if isinstance(getattr(self, name), bool):
+                raise InvalidValueError(f"{name} must be a number >= 0; got {getattr(self, name)}")
+            object.__setattr__(self, name, real_scalar(name, getattr(self, name),
+                                                       "a finite number >= 0", 0.0))
+
+
+def _check_int(name: str, value: object, minimum: int, other: str = "") -> None:
+    """Raises unless ``value`` is an int >= ``minimum`` (a bool is not one)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise InvalidValueError(f"{name} must be {other}an integer >= {minimum}; got {value!r}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -177,12 +205,13 @@ def _plan_variants(processed: ProcessedSegment, segment: int, settings: PlannerS
     nthread = settings.nthread or max(1, (os.cpu_count() or 1) // workers)
     # The first variant runs here while the others run in fresh processes
     # (spawned: a forked copy of a process running rollout threads can hang),
-    # each with a context of its own.
-    with ProcessPoolExecutor(workers - 1, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = [pool.submit(_plan_variant, processed, segment, settings, v, nthread)
+    # each with a context of its own. Leaving the block terminates them (a
+    # Ctrl-C here stops the run at once; the workers ignore SIGINT).
+    with spawn_context().Pool(workers - 1, initializer=worker_setup) as pool:
+        futures = [pool.apply_async(_plan_variant, (processed, segment, settings, v, nthread))
                    for v in variants[1:]]
         first = _plan_variant(processed, segment, settings, variants[0], nthread, context)
-        return [first, *(f.result() for f in futures)]
+        return [first, *(f.get() for f in futures)]
 
 
 def plan_segment(
@@ -247,6 +276,8 @@ def plan_demonstration(
     Raises:
         DoffsimError: If the demonstration has no manipulation segment.
     """
+    require("demo", demo, Demonstration, "Demonstration (see load_demonstration)")
+    require("settings", settings, PlannerSettings)
     context = context_or_new(context)
     processed = process_demonstration(demo, context=context)
     if not processed:

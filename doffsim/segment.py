@@ -223,6 +223,9 @@ def segment_demonstration(
             an event's action is neither ``"grasp"`` nor ``"release"``, or a
             grasper releases a part it does not hold.
     """
+    if not (hasattr(demo, "times") and hasattr(demo, "grasp_events")):
+        raise InvalidValueError(f"demo must be a Demonstration (see load_demonstration); got "
+                                f"{type(demo).__name__}")
     shortest = real_scalar(
         "min_duration", min_duration, "a finite real number >= 0 [s]", minimum=0.0
     )

@@ -16,6 +16,9 @@ PEDESTAL_FOOTPRINT = ((-0.502, 0.417), (-0.416, 0.416))
 #: Stances further than this from the robot base [m] are rejected: Baxter
 #: reaches about 1.2 m, the doffing grid never needs more.
 MAX_STANCE_DISTANCE = 3.0
+#: Largest accepted |theta| of a stance [rad]: one turn either way (a yaw
+#: beyond it names the same direction and is most likely a unit mistake).
+MAX_STANCE_YAW = 2.0 * math.pi
 
 
 class Stance(NamedTuple):
@@ -35,13 +38,15 @@ class Stance(NamedTuple):
     def parse(cls, value: Stance | str | tuple[float, float, float]) -> Stance:
         """A stance from a ``"x,y,theta"`` string or a 3-sequence.
 
+        A :class:`Stance` is checked too (a NamedTuple takes any values).
+
         Raises:
             InvalidValueError: If the value is not three finite numbers.
         """
-        if isinstance(value, Stance):
-            return value
         parts = value.split(",") if isinstance(value, str) else value
         try:
+            if isinstance(parts, (bytes, dict)) or any(isinstance(v, bool) for v in parts):
+                raise TypeError("not numbers")
             numbers = [float(v) for v in parts]
         except (TypeError, ValueError) as exc:
             raise InvalidValueError(
@@ -66,6 +71,11 @@ def check_stance(stance: Stance, subject: Anthropometry) -> None:
     Raises:
         InvalidValueError: Naming the stance and the valid region.
     """
+    if abs(stance.theta) > MAX_STANCE_YAW:
+        raise InvalidValueError(
+            f"stance {tuple(stance)}: theta = {stance.theta!r} rad; valid yaws lie in "
+            f"[-{MAX_STANCE_YAW:.4f}, {MAX_STANCE_YAW:.4f}] rad (is it in degrees?)"
+        )
     if math.hypot(stance.x, stance.y) > MAX_STANCE_DISTANCE:
         raise InvalidValueError(
             f"stance {tuple(stance)} is {math.hypot(stance.x, stance.y):.2f} m from the robot "

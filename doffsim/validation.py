@@ -15,6 +15,25 @@ import numpy as np
 from doffsim.errors import InvalidValueError
 
 
+def require(name: str, value: object, kind: type | tuple[type, ...], what: str = "") -> None:
+    """Raises unless ``value`` is an instance of ``kind``, naming the argument and the type.
+
+    Args:
+        name: The argument's name, for the message.
+        value: What was passed.
+        kind: The accepted type (or types).
+        what: How the message names what is accepted (default the type's name),
+            e.g. ``"Demonstration (see load_demonstration)"``.
+
+    Raises:
+        InvalidValueError: ``"<name> must be a <what>; got <type>"``.
+    """
+    if not isinstance(value, kind):
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        expected = what or " or ".join(k.__name__ for k in kinds)
+        raise InvalidValueError(f"{name} must be a {expected}; got {type(value).__name__}")
+
+
 def real_array(name: str, value: object, expected: str) -> np.ndarray:
     """Returns ``value`` as a finite float64 array, or raises naming ``name``.
 
@@ -61,6 +80,66 @@ def real_scalar(
     if not ok:
         raise InvalidValueError(f"{name} must be {accepted}; got {value!r}")
     return float(arr)
+
+
+def check_ranges(name: str, values: np.ndarray, columns: tuple[str, ...],
+                 limits: dict[str, tuple[float, float]], tolerance: dict[str, float],
+                 why: str = "") -> None:
+    """Rejects a (n, d) array of joint values outside their ranges by more than a tolerance.
+
+    Args:
+        name: The array's name, for the message (``"human_qpos"``).
+        values: (n, d) joint values, a column per joint.
+        columns: The joint of each column.
+        limits: Joint -> (lower, upper) (joints not in it are not checked).
+        tolerance: Joint -> how far outside its range a value may lie.
+        why: Appended to the message (what the tolerance allows for).
+
+    Raises:
+        InvalidValueError: Naming the array, the joint, the first bad frame and its value.
+    """
+    for j, joint in enumerate(columns):
+        if joint not in limits:
+            continue
+        lo, hi = limits[joint]
+        slack = tolerance[joint]
+        bad = (values[:, j] < lo - slack) | (values[:, j] > hi + slack)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InvalidValueError(
+                f"{name}[{i}, {j}] ({joint}, frame {i}) = {float(values[i, j])!r} is outside "
+                f"the joint's range [{lo:.4g}, {hi:.4g}] by more than {slack:g}{why}")
+
+
+#: Shortest and longest accepted interval between two frames [s]: 10 kHz
+#: (faster than any motion capture) and 10 s (a gap, not a recording).
+FRAME_INTERVAL_RANGE = (1e-4, 10.0)
+#: Longest accepted recording [s]: an hour (a doffing takes minutes).
+MAX_RECORDING_SECONDS = 3600.0
+
+
+def check_frame_times(name: str, times: np.ndarray) -> None:
+    """Rejects frame times (strictly increasing, finite) of an implausible scale.
+
+    Raises:
+        InvalidValueError: Naming the array, the frame and the value, and
+            asking whether the unit is right.
+    """
+    lo, hi = FRAME_INTERVAL_RANGE
+    with np.errstate(over="ignore", invalid="ignore"):
+        step = times[1:] - times[:-1]
+    bad = ~((step >= lo) & (step <= hi))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InvalidValueError(
+            f"{name}[{i + 1}] - {name}[{i}] = {float(step[i])!r} s; frames must be {lo:g} to "
+            f"{hi:g} s apart (are the times in seconds?)")
+    duration = float(times[-1]) - float(times[0])
+    if not duration <= MAX_RECORDING_SECONDS:
+        raise InvalidValueError(
+            f"{name} spans {duration!r} s ({name}[0] = {float(times[0])!r}, "
+            f"{name}[-1] = {float(times[-1])!r}); at most {MAX_RECORDING_SECONDS:g} s is accepted "
+            "(are the times in seconds?)")
 
 
 def frozen(values: object, dtype: object = None) -> np.ndarray:

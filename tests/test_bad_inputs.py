@@ -3,6 +3,12 @@
 import dataclasses
 import json
 import math
+import os
+import signal
+import stat
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -12,21 +18,26 @@ from doffsim.cli import main
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.io import load_demonstration, save_demonstration
 from doffsim.demo.subjects import subject_from_name
-from doffsim.demo.types import Demonstration
+from doffsim.demo.types import HUMAN_RANGE_TOLERANCE, Demonstration
 from doffsim.errors import InvalidValueError
 from doffsim.evaluate import choose_plan
 from doffsim.execute.execution import execute_plan
 from doffsim.human.names import JOINTS
+from doffsim.human.tables import joint_limits
 from doffsim.ik.stance_grid import StanceGrid
 from doffsim.metrics.score import candidate_score
+from doffsim.paths import write_text_atomically
 from doffsim.pipelines.support import build_support
 from doffsim.pipelines.transfer import build_transfer
-from doffsim.plan.io import load_plan
+from doffsim.plan.io import load_plan, save_plan
 from doffsim.plan.plan import ROBOT_JOINTS, Plan
 from doffsim.planner import PlannerSettings, plan_demonstration, plan_segment
 from doffsim.ppe.state import ppe_state
 from doffsim.process.processed import process_demonstration
 from doffsim.study import StudyConfig, run_study
+from doffsim.viz.plots import plot_cost_history
+from doffsim.viz.record import SceneRecorder
+from doffsim.viz.render import save_png
 
 
 @pytest.fixture(scope="module")
@@ -42,25 +53,96 @@ def demo_file(demo, tmp_path_factory):
 # Command line ------------------------------------------------------------------------
 CLI_CASES = [
     (["demo", "helmet"], "helmet"),
+    (["demo", ""], "PPE item ''"),
     (["demo", "goggles", "--subject", "p101-female"], "percentile 101"),
     (["demo", "goggles", "--subject", "s99999"], "s99999"),
+    (["demo", "goggles", "--seed", "-1"], "--seed -1"),
+    (["demo", "goggles", "--out", "/dev/full"], "'/dev/full' is a character device"),
+    (["demo", "goggles", "--out", "/dev/null"], "'/dev/null' is a character device"),
+    (["demo", "goggles", "--out", ""], "path is empty"),
+    (["demo", "goggles", "--out", "/"], "'/' names a folder"),
+    (["demo", "goggles", "--out", "."], "'.' names a folder"),
+    (["demo", "goggles", "--out", "sub/"], "'sub/' names a folder"),
     (["scene", "--stance", "0.1,0,3.14"], "pedestal"),
     (["scene", "--stance", "a,b"], "stance"),
+    (["scene", "--stance", "0.8,0,1e300"], "theta = 1e+300"),
+    (["scene", "--stance", "0.8,0"], "three"),
+    (["scene", "--stance", "0.8,0,3,1"], "three"),
+    (["scene", "--stance", "nan,0,3.14"], "finite"),
+    (["scene", "--stance", "30,0,3.14"], "within 3.0 m"),
     (["scene", "--ppe", "helmet"], "helmet"),
+    (["scene", "--ppe", ""], "PPE item (--ppe) ''"),
     (["scene", "--tools", "left=hammer"], "hammer"),
+    (["scene", "--tools", ",,,"], "item 1 is empty"),
+    (["scene", "--tools", ""], "item 1 is empty"),
+    (["scene", "--tools", "right=suction,"], "item 2 is empty"),
+    (["scene", "--tools", "right=suction,right=gripper"], "right arm is given a tool twice"),
+    (["scene", "--tools", "right="], "'right=' is not an arm=tool pair"),
+    (["scene", "--tools", "=suction"], "'=suction' is not an arm=tool pair"),
+    (["scene", "--tools", "middle=gripper"], "arm 'middle'"),
+    (["scene", "--seconds", "inf"], "--seconds inf"),
+    (["scene", "--seconds", "nan"], "--seconds nan"),
+    (["scene", "--seconds", "-1"], "--seconds -1"),
+    (["scene", "--seconds", "1e9"], "[0, 3600]"),
+    (["scene", "--render", ""], "picture (--render) path is empty"),
+    (["scene", "--render", "/dev/null"], "character device"),
+    (["scene", "--render", "/"], "names a folder"),
+    (["scene", "--view", "sky"], "view (--view) 'sky'"),
+    (["scene", "--width", "0"], "--width 0"),
+    (["scene", "--height", "100000"], "--height 100000"),
     (["plan", "missing.npz"], "missing.npz"),
+    (["plan", "missing.npz", "--population", "-1"], "population must be an integer >= 2; got -1"),
+    (["plan", "missing.npz", "--population", "1"], "population must be an integer >= 2"),
+    (["plan", "missing.npz", "--iterations", "0"], "iterations must be an integer >= 1; got 0"),
+    (["plan", "missing.npz", "--workers", "0"], "workers must be an integer >= 1"),
+    (["plan", "missing.npz", "--seed", "-3"], "seed must be an integer >= 0"),
+    (["plan", "missing.npz", "--variants", ",,"], "item 1 is empty"),
+    (["plan", "missing.npz", "--variants", "transfer,transfer"], "appears more than once"),
+    (["plan", "missing.npz", "--variants", "teleport"], "'teleport' is not one of"),
+    (["plan", "missing.npz", "--out", ""], "plan file (--out) path is empty"),
+    (["plan", "missing.npz", "--out", "/dev/null"], "character device"),
+    (["replay", "missing.npz", "--rrd", ""], "recording (--rrd) path is empty"),
+    (["replay", "missing.npz", "--rrd", "/dev/null"], "character device"),
+    (["replay", "missing.npz"], "missing.npz"),
     (["experiment", "--tasks", "helmet"], "helmet"),
+    (["experiment", "--tasks", ","], "item 1 is empty"),
+    (["experiment", "--tasks", ""], "item 1 is empty"),
+    (["experiment", "--tasks", "goggles,goggles"], "'goggles' appears more than once"),
     (["experiment", "--subjects", "0"], "subjects"),
+    (["experiment", "--subjects", "1000000000"], "subjects must be an integer in [1, 10000]"),
+    (["experiment", "--population", "1"], "population must be an integer >= 2"),
+    (["experiment", "--iterations", "0"], "iterations must be an integer >= 1"),
+    (["experiment", "--seed", "-1"], "seed must be an integer >= 0"),
+    (["experiment", "--eps-d", "nan"], "eps_d"),
+    (["experiment", "--eps-e", "-1"], "eps_e"),
+    (["experiment", "--jobs", "0"], "--jobs 0"),
+    (["experiment", "--jobs", "-4"], "--jobs -4"),
+    (["experiment", "--out", ""], "--out ''"),
+    (["experiment", "--out", "/dev/null"], "not a folder"),
+    (["view", "missing.rrd"], "missing.rrd is not a file"),
+    (["baxter-meshes", "--out", ""], "--out ''"),
 ]
 
 
 @pytest.mark.parametrize(("argv", "match"), CLI_CASES, ids=[" ".join(a) for a, _ in CLI_CASES])
 def test_cli_reports_bad_input_in_one_line(argv, match, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
+    (tmp_path / "sub").mkdir()  # a folder for "sub/"
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert match in err
+    # A command refused for its arguments writes nothing.
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["sub"]
+
+
+def test_an_output_path_that_is_a_fifo_or_a_folder_is_refused(tmp_path, capsys):
+    fifo = tmp_path / "pipe.npz"
+    os.mkfifo(fifo)
+    for target, kind in ((fifo, "a FIFO"), (tmp_path, "a folder")):
+        assert main(["demo", "goggles", "--out", str(target)]) == 2
+        assert kind in capsys.readouterr().err
+    assert fifo.exists() and stat.S_ISFIFO(os.stat(fifo).st_mode)  # left as it was
 
 
 def test_cli_rejects_a_text_file_as_a_demonstration(tmp_path, capsys):
@@ -219,14 +301,16 @@ def test_a_plan_file_that_is_not_one(tmp_path):
 
 
 # The study ---------------------------------------------------------------------------
-def test_a_corrupted_results_folder_is_refused_on_resume(tmp_path):
+def test_a_damaged_config_is_refused_on_resume_and_nothing_changes(tmp_path):
     config = StudyConfig(subjects=1, tasks=("goggles",), record=False)
     out = tmp_path / "study"
     (out / "units").mkdir(parents=True)
-    (out / "config.json").write_text(json.dumps({"study": config.as_json()}))
-    (out / "units" / "goggles__s01.json").write_text("{ not json")
-    with pytest.raises(DoffsimError, match=r"goggles__s01\.json"):
+    (out / "config.json").write_text("{ not json")
+    (out / "units" / "goggles__s01.json").write_text("{}")
+    before = sorted(p.name for p in out.rglob("*"))
+    with pytest.raises(DoffsimError, match=r"config\.json cannot be read as JSON.*another --out"):
         run_study(config, out, resume=True)
+    assert sorted(p.name for p in out.rglob("*")) == before
 
 
 def test_bad_study_settings():
@@ -244,3 +328,228 @@ def test_a_pipeline_given_a_demonstration_says_what_it_takes(demo):
         build_support(demo)
     with pytest.raises(InvalidValueError, match=r"ProcessedSegment.*got Demonstration"):
         plan_segment(demo, 0)
+
+
+# Wrong types at the public entry points ----------------------------------------------
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: generate_demonstration("goggles", "p50-female"),
+         r"subject must be a Subject \(for a name, use subject_from_name\('p50-female'\)\)"),
+        (lambda: generate_demonstration(["goggles"], subject_from_name("p50-female")),
+         r"\['goggles'\] does not exist"),
+        (lambda: generate_demonstration("goggles", subject_from_name("p50-female"), seed=-1),
+         "seed must be an integer >= 0; got -1"),
+        (lambda: generate_demonstration("goggles", subject_from_name("p50-female"), stance="x"),
+         "stance 'x'"),
+        (lambda: build_scene("p50-female", Stance(0.8, 0, "a")), "stance .* three numbers"),
+        (lambda: build_scene("p50-female", (0.8, 0.0, True)), "three numbers"),
+        (lambda: build_scene("p50-female", (0.8, 0.0, 3.14), tools=["right"]),
+         "tools must be a mapping"),
+        (lambda: execute_plan("plan.npz"), r"needs a Plan \(load a file with doffsim.load_plan\)"),
+        (lambda: execute_plan(_plan(), style_noise="yes"), "style_noise must be True or False"),
+        (lambda: PlannerSettings(population=-1), "population must be an integer >= 2; got -1"),
+        (lambda: PlannerSettings(iterations=0), "iterations must be an integer >= 1"),
+        (lambda: PlannerSettings(variants="transfer"), "variants must be a tuple"),
+        (lambda: PlannerSettings(variants=("transfer", "transfer")), "must not repeat"),
+        (lambda: PlannerSettings(nthread=0), "nthread must be None .* or an integer >= 1"),
+        (lambda: PlannerSettings(time_budget=-1.0), "time_budget"),
+        (lambda: PlannerSettings(time_budget=math.inf), "time_budget"),
+        (lambda: PlannerSettings(eps_d=math.nan), "eps_d"),
+        (lambda: PlannerSettings(grid=[0.9]), "grid must be None or a StanceGrid"),
+        (lambda: PlannerSettings(seed=1.5), "seed must be an integer"),
+        (lambda: StudyConfig(subjects=10**9), r"subjects must be an integer in \[1, 10000\]"),
+        (lambda: StudyConfig(population=1), "population must be an integer >= 2"),
+        (lambda: StudyConfig(tasks="goggles"), "tasks must be a tuple"),
+        (lambda: StudyConfig(stance_xs=("near",)), r"stance_xs\[0\] must be a finite number"),
+        (lambda: StudyConfig(stance_ys=(0.0, 0.0)), "ys must be strictly increasing"),
+        (lambda: StudyConfig(record="no"), "record must be True or False"),
+        (lambda: StudyConfig(eps_d=True), "eps_d"),
+        (lambda: run_study({"subjects": 1}, "/tmp/never"), "config must be a StudyConfig"),
+        (lambda: run_study(StudyConfig(subjects=1), ""), "output folder is empty"),
+        (lambda: run_study(StudyConfig(subjects=1), 3), "out must be a folder path"),
+        (lambda: run_study(StudyConfig(subjects=1), "/tmp/never", resume="yes"),
+         "resume must be True or False"),
+    ],
+    ids=lambda v: "" if callable(v) else v[:40],
+)
+def test_wrong_arguments_at_the_entry_points(make, match):
+    with pytest.raises(DoffsimError, match=match):
+        make()
+
+
+# Writers replace only regular files -------------------------------------------------
+def _writers(demo, image):
+    return {
+        "demonstration": lambda path: save_demonstration(demo, path),
+        "plan": lambda path: save_plan(_plan(), path),
+        "png": lambda path: save_png(image, path),
+        "text": lambda path: write_text_atomically(path, "x"),
+        "plot": lambda path: plot_cost_history({"cem": [3.0, 2.0]}, path),
+    }
+
+
+@pytest.mark.parametrize("writer", ["demonstration", "plan", "png", "text", "plot"])
+def test_writers_refuse_special_files_and_folders(writer, demo, tmp_path):
+    write = _writers(demo, np.zeros((16, 16, 3), np.uint8))[writer]
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    for path, match in ((fifo, "is a FIFO"), ("/dev/null", "is a character device"),
+                        (tmp_path, "is a folder"), ("", "path is empty"), ("/", "names a folder"),
+                        (str(tmp_path) + "/", "names a folder"), (None, "must be a str"),
+                        (tmp_path / "pipe" / "x", "cannot write|not a folder")):
+        with pytest.raises(DoffsimError, match=match):
+            write(path)
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe"]  # no temporary file left
+    # A new name and an existing regular file are written.
+    write(tmp_path / "out.png")
+    write(tmp_path / "out.png")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.png", "pipe"]
+
+
+def test_a_recording_refuses_special_files(tmp_path):
+    model, _, _ = _scene_without_item()
+    with pytest.raises(DoffsimError, match="character device"):
+        SceneRecorder(model, "/dev/null")
+    with pytest.raises(DoffsimError, match="path is empty"):
+        SceneRecorder(model, "")
+
+
+# Values that load but cannot be -------------------------------------------------------
+def _rewrite(source, target, change_arrays=None, change_header=None):
+    with np.load(source, allow_pickle=False) as f:
+        entries = {k: f[k] for k in f.files}
+    header = json.loads(entries["header.json"].tobytes().decode("utf-8"))
+    if change_arrays:
+        change_arrays(entries)
+    if change_header:
+        change_header(header)
+    entries["header.json"] = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
+    np.savez_compressed(target, **entries)
+    return target
+
+
+def _set_elbow(entries):
+    q = entries["human_qpos"].copy()
+    q[200:, JOINTS.index("left_elbow_flexion")] = 1e6
+    entries["human_qpos"] = q
+
+
+def _scale_times(entries):
+    entries["times"] = entries["times"] * 1e300
+
+
+def _to_faceshield(header):
+    header["task"] = "faceshield"
+
+
+def _unknown_site(header):
+    header["grasp_events"][1]["site"] = "nose"
+
+
+@pytest.mark.parametrize(
+    ("arrays", "header", "match"),
+    [
+        (_set_elbow, None,
+         r"human_qpos\[200, \d+\] \(left_elbow_flexion, frame 200\) = 1000000.0 is outside"),
+        (_scale_times, None, r"times\[1\] - times\[0\] = .*e\+29\d s; .*in seconds"),
+        (None, _to_faceshield, "'goggles', which is not a part of the faceshield.*task right"),
+        (None, _unknown_site, r"grasp_events\[1\].site 'nose' is not a grasp site of the goggles"),
+    ],
+    ids=["elbow-1e6-rad", "times-1e300", "header-task-changed", "unknown-site"],
+)
+def test_a_demonstration_file_that_cannot_be(demo_file, tmp_path, arrays, header, match):
+    path = _rewrite(demo_file, tmp_path / "bad.npz", arrays, header)
+    with pytest.raises(DoffsimError, match=match):
+        load_demonstration(path)
+
+
+def test_a_plan_file_with_an_impossible_robot_joint(tmp_path):
+    path = save_plan(_plan(), tmp_path / "plan.npz")
+
+    def far(entries):
+        q = entries["robot_qpos"].copy()
+        q[:, ROBOT_JOINTS.index("left_s1")] = 100.0
+        entries["robot_qpos"] = q
+
+    bad = _rewrite(path, tmp_path / "bad.npz", far)
+    with pytest.raises(DoffsimError, match=r"robot_qpos\[0, 1\] \(left_s1, frame 0\) = 100.0"):
+        load_plan(bad)
+
+
+def test_ranges_keep_their_tolerance():
+    # A value just inside the tolerance loads; just beyond, it does not.
+    hi = joint_limits()["left_elbow_flexion"][1]
+    column = JOINTS.index("left_elbow_flexion")
+    for excess, ok in ((HUMAN_RANGE_TOLERANCE["left_elbow_flexion"] - 1e-6, True),
+                       (HUMAN_RANGE_TOLERANCE["left_elbow_flexion"] + 1e-6, False)):
+        q = np.zeros((3, len(JOINTS)))
+        q[:, column] = hi + excess
+        if ok:
+            _plan(human_qpos=q)
+        else:
+            with pytest.raises(DoffsimError, match="left_elbow_flexion"):
+                _plan(human_qpos=q)
+
+
+# Interrupts --------------------------------------------------------------------------
+def test_ctrl_c_in_the_cli_is_one_line_and_exit_130(monkeypatch, capsys, tmp_path):
+    from doffsim import cli
+
+    def interrupted(*args, **kwargs):
+        (tmp_path / "study" / "units").mkdir(parents=True)
+        (tmp_path / "study" / "units" / "goggles__s01.json").write_text("{}")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "run_study", interrupted)
+    assert main(["experiment", "--subjects", "1", "--tasks", "goggles",
+                 "--out", str(tmp_path / "study")]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "1 finished unit(s)" in err[0] and "--resume" in err[0]
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGINT") or os.name != "posix", reason="POSIX signals")
+def test_ctrl_c_during_a_study_with_workers_prints_no_traceback(tmp_path):
+    out = tmp_path / "study"
+    command = [sys.executable, "-m", "doffsim.cli", "experiment", "--subjects", "2", "--tasks",
+               "goggles", "--jobs", "2", "--no-record", "--population", "2", "--iterations", "1",
+               "--out", str(out)]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True, env=env)
+    deadline = time.monotonic() + 120
+    while not (out / "config.json").exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(4.0)  # the two workers are spawned and at work
+    os.killpg(process.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole group
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    last = err.strip().splitlines()[-1]
+    assert "interrupted" in last and f"--resume --out {out}" in last
+
+
+def _public_functions():
+    import inspect
+
+    import doffsim
+
+    for name in doffsim.__all__:
+        obj = getattr(doffsim, name)
+        if inspect.isfunction(obj):
+            yield name, obj
+
+
+@pytest.mark.parametrize("wrong", ["wrong", None], ids=["a-string", "none"])
+@pytest.mark.parametrize(("name", "function"), list(_public_functions()),
+                         ids=[n for n, _ in _public_functions()])
+def test_every_public_function_says_what_it_takes(name, function, wrong):
+    # Every required argument of the wrong type: a DoffsimError, never an
+    # AttributeError or TypeError from inside numpy or MuJoCo.
+    import inspect
+
+    required = [p for p in inspect.signature(function).parameters.values()
+                if p.default is p.empty and p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    with pytest.raises(DoffsimError):
+        function(*[wrong] * max(1, len(required)))

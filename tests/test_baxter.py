@@ -267,3 +267,13 @@ def test_home_configuration_lists_every_joint(baxter):
     home = home_configuration()
     assert set(home) == {baxter.joint(j).name for j in range(baxter.njnt)}
     assert home["left_s1"] == pytest.approx(-0.55)
+
+
+def test_the_joint_range_table_is_the_urdfs(urdf):
+    # names.JOINT_RANGES (what plan files are checked against) against the public URDF.
+    for arm in names.ARMS:
+        for kind, (lower, upper) in names.JOINT_RANGES.items():
+            joint = urdf.find(f"joint[@name='{arm}_{kind}']")
+            limit = joint.find("limit")
+            assert float(limit.get("lower")) == pytest.approx(lower, abs=1e-9)
+            assert float(limit.get("upper")) == pytest.approx(upper, abs=1e-9)

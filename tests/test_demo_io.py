@@ -31,11 +31,12 @@ from doffsim.demo.csv_import import QUATERNION_NORM_TOLERANCE
 from doffsim.errors import DoffsimError, InvalidValueError, UnknownNameError
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.names import JOINTS
+from doffsim.human.tables import joint_limits
 from doffsim.stance import Stance
 
 N = 6
 JOINT_SUBSET = ("lumbar_flexion", "left_elbow_flexion", "right_shoulder_flexion", "root_x")
-PARTS = ("band", "lens")
+PARTS = ("band", "goggles")  # two of the goggles' parts
 
 
 def _poses(n=N, k=2, seed=0):
@@ -61,12 +62,14 @@ def _fields(**changes):
         stance=Stance(1.0, 0.1, math.pi),
         times=np.linspace(0.0, 1.0, N),
         joint_names=JOINT_SUBSET,
-        human_qpos=np.random.default_rng(1).normal(size=(N, len(JOINT_SUBSET))),
+        # Random values within the joints' ranges.
+        human_qpos=np.random.default_rng(1).uniform(
+            *np.array([joint_limits()[j] for j in JOINT_SUBSET]).T, size=(N, len(JOINT_SUBSET))),
         part_names=PARTS,
         part_poses=_poses(),
         grasp_events=(
             GraspEvent(0.2, "human/left", "strap_back", "band", "grasp"),
-            GraspEvent(0.4, "human/right", "lens_edge", "lens", "grasp"),
+            GraspEvent(0.4, "human/right", "frame_front", "goggles", "grasp"),
             GraspEvent(0.6, "human/left", "strap_back", "band", "release"),
         ),
         ppe_state=MappingProxyType(
@@ -137,7 +140,7 @@ def test_full_qpos_fills_missing_joints_with_zero():
         np.testing.assert_array_equal(full[:, JOINTS.index(joint)], demo.human_qpos[:, j])
     others = [JOINTS.index(j) for j in JOINTS if j not in JOINT_SUBSET]
     assert not full[:, others].any()
-    np.testing.assert_array_equal(demo.part_trajectory("lens"), demo.part_poses[:, 1])
+    np.testing.assert_array_equal(demo.part_trajectory("goggles"), demo.part_poses[:, 1])
     with pytest.raises(UnknownNameError, match="band"):
         demo.part_trajectory("strap")
 
@@ -196,6 +199,9 @@ def test_invalid_demonstrations_cannot_be_built(changes, match):
         _demo(**changes)
 
 
+S, F = "strap_back", "frame_front"  # grasp sites of the goggles
+
+
 def _events(*events):
     return {"grasp_events": tuple(GraspEvent(*e) for e in events)}
 
@@ -203,35 +209,35 @@ def _events(*events):
 @pytest.mark.parametrize(
     ("changes", "match"),
     [
-        (_events((0.2, "human/middle", "s", "band", "grasp")), "grasper.*human/left"),
-        (_events((0.2, "human/left", "s", "band", "pinch")), "action 'pinch'.*release"),
-        (_events((1.5, "human/left", "s", "band", "grasp")), r"outside .* time span \[0.0, 1.0\]"),
-        (_events((-0.1, "human/left", "s", "band", "grasp")), "outside"),
+        (_events((0.2, "human/middle", S, "band", "grasp")), "grasper.*human/left"),
+        (_events((0.2, "human/left", S, "band", "pinch")), "action 'pinch'.*release"),
+        (_events((1.5, "human/left", S, "band", "grasp")), r"outside .* time span \[0.0, 1.0\]"),
+        (_events((-0.1, "human/left", S, "band", "grasp")), "outside"),
         (
             _events(
-                (0.5, "human/left", "s", "band", "grasp"), (0.3, "robot/left", "s", "lens", "grasp")
+                (0.5, "human/left", S, "band", "grasp"), (0.3, "robot/left", F, "goggles", "grasp")
             ),
             "time order",
         ),
-        (_events((0.2, "human/left", "s", "band", "release")), "without a matching"),
+        (_events((0.2, "human/left", S, "band", "release")), "without a matching"),
         (
             _events(
-                (0.2, "human/left", "s", "band", "grasp"),
-                (0.3, "human/right", "s", "band", "release"),
+                (0.2, "human/left", S, "band", "grasp"),
+                (0.3, "human/right", S, "band", "release"),
             ),
             "without a matching",
         ),
         (
             _events(
-                (0.2, "human/left", "s", "band", "grasp"), (0.3, "human/left", "s", "band", "grasp")
+                (0.2, "human/left", S, "band", "grasp"), (0.3, "human/left", S, "band", "grasp")
             ),
             "already holds",
         ),
-        (_events((0.2, "human/left", "s", "strap", "grasp")), "part 'strap'.*band, lens"),
-        (_events((0.2, "human/left", "", "band", "grasp")), "site must be a non-empty"),
-        (_events((math.nan, "human/left", "s", "band", "grasp")), "time"),
+        (_events((0.2, "human/left", S, "strap", "grasp")), "part 'strap'.*band, goggles"),
+        (_events((0.2, "human/left", "", "band", "grasp")), "site '' is not a grasp site"),
+        (_events((math.nan, "human/left", S, "band", "grasp")), "time"),
         ({"grasp_events": ((0.2, "human/left"),)}, "must be a GraspEvent"),
-        ({"grasp_events": ((0.2, np.array(["human/left"] * 2), "s", "band", "grasp"),)}, "grasper"),
+        ({"grasp_events": ((0.2, np.array(["human/left"] * 2), S, "band", "grasp"),)}, "grasper"),
     ],
 )
 def test_invalid_grasp_events(changes, match):
@@ -308,9 +314,9 @@ def test_round_trip_full_joints_no_events(tmp_path):
 
 def test_save_replaces_atomically(tmp_path):
     path = tmp_path / "demo.npz"
-    save_demonstration(_demo(task="goggles"), path)
-    save_demonstration(_demo(task="apron"), path)
-    assert load_demonstration(path).task == "apron"
+    save_demonstration(_demo(source="scripted"), path)
+    save_demonstration(_demo(source="recorded"), path)
+    assert load_demonstration(path).source == "recorded"
     assert [p.name for p in tmp_path.iterdir()] == ["demo.npz"]
 
 
@@ -445,7 +451,7 @@ ARRAY_CASES = [
     ({"part_poses": np.where(np.eye(4, dtype=bool), np.nan, _poses())}, "part_poses must contain"),
     ({"ppe_state_1": np.r_[np.nan, np.ones(N - 1)]}, "'strap_extension'.*finite"),
     ({"times": np.r_[0.0, 0.5, 0.4, 0.6, 0.8, 1.0]}, r"strictly increasing; times\[2\]"),
-    ({"part_poses": _bad_poses("skew")}, r"part_poses\[2, 1\] \(part 'lens'.*not orthonormal"),
+    ({"part_poses": _bad_poses("skew")}, r"part_poses\[2, 1\] \(part 'goggles'.*not orthonormal"),
     ({"part_poses": _bad_poses("reflect")}, r"part_poses\[0, 0\].*determinant -1"),
     ({"part_poses": _bad_poses("bottom")}, r"part_poses\[4, 1\].*bottom row"),
     (
@@ -820,7 +826,8 @@ def test_quaternion_tolerance_is_documented_value():
             "time,grasper,site,part,action\n0.1,human/middle,s,band,grasp\n",
             "events.csv.*grasper.*human/middle",
         ),
-        ("time,grasper,site,part,action\n0.1,human/left,s,band,release\n", "without a matching"),
+        ("time,grasper,site,part,action\n0.1,human/left,strap_back,band,release\n",
+         "without a matching"),
         ("time,grasper,site,part,action\n9,human/left,s,band,grasp\n", "outside"),
     ],
 )
@@ -828,7 +835,8 @@ def test_import_csv_event_errors(tmp_path, text, match):
     frames = _frames_csv(tmp_path / "f.csv")
     events = _events_csv(tmp_path / "events.csv", text)
     with pytest.raises(InvalidValueError, match=match):
-        import_csv(frames, "goggles", "p50-female", (1.0, 0.0, math.pi), events_path=events)
+        import_csv(frames, "goggles", "p50-female", (1.0, 0.0, math.pi), events_path=events,
+                   angle_unit="deg", length_unit="mm")
 
 
 def test_import_csv_argument_errors(tmp_path):

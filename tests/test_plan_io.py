@@ -17,8 +17,9 @@ from doffsim.demo.subjects import subject_from_name
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.execute.safety import ISO_TS_15066_LIMITS, REGIONS, SafetyReport
 from doffsim.human.names import JOINTS
+from doffsim.human.tables import joint_limits
 from doffsim.plan.io import SCHEMA, SCHEMA_VERSION, UNITS, load_plan, plan_header, save_plan
-from doffsim.plan.plan import ROBOT_JOINTS, Plan
+from doffsim.plan.plan import ROBOT_JOINT_LIMITS, ROBOT_JOINTS, Plan
 from doffsim.plan.scores import ExecutionChecks, Scores
 from doffsim.scene.grasp import GraspEvent
 from doffsim.stance import Stance
@@ -45,8 +46,11 @@ def _fields(**changes):
         tools={"left": "gripper", "right": "suction"},
         segment=1,
         times=np.linspace(0.0, 2.0, N),
-        human_qpos=rng.normal(size=(N, len(JOINTS))),
-        robot_qpos=rng.normal(size=(N, len(ROBOT_JOINTS))),
+        # Random joint values within the human's and Baxter's ranges.
+        human_qpos=rng.uniform(*np.array([joint_limits()[j] for j in JOINTS]).T,
+                               size=(N, len(JOINTS))),
+        robot_qpos=rng.uniform(*np.array([ROBOT_JOINT_LIMITS[j] for j in ROBOT_JOINTS]).T,
+                               size=(N, len(ROBOT_JOINTS))),
         events=(
             GraspEvent(0.5, "robot/left", "strap_back", "band", "grasp"),
             GraspEvent(1.5, "robot/left", "strap_back", "band", "release"),
@@ -141,7 +145,8 @@ def test_round_trip(tmp_path):
 
 def test_opened_ties_round_trip_and_older_files_have_none(tmp_path):
     plan = _plan(task="coverall", tools={"left": "gripper", "right": "gripper"},
-                 opened_ties=("zipper_top", "zipper_middle"))
+                 opened_ties=("zipper_top", "zipper_middle"),
+                 events=(GraspEvent(0.5, "robot/left", "shoulder_right", "coverall", "grasp"),))
     _assert_same(load_plan(save_plan(plan, tmp_path / "plan.npz")), plan)
     entries = _entries(tmp_path / "plan.npz")
     header = _header(entries)
@@ -161,7 +166,7 @@ def test_round_trip_minimal_plan(tmp_path):
         times=np.array([0.0, 1e-3]),
         human_qpos=np.zeros((2, len(JOINTS))),
         robot_qpos=np.zeros((2, len(ROBOT_JOINTS)), dtype=np.float32),
-        events=[(0, "human/right", "neck_loop", "panel", "grasp")],
+        events=[(0, "human/right", "neck_left", "apron", "grasp")],
     )
     loaded = load_plan(save_plan(plan, tmp_path / "p.npz"))
     _assert_same(loaded, plan)
@@ -198,8 +203,8 @@ def test_plan_rejects_what_a_file_could_not_hold(changes, match):
 
 def test_save_rejects_what_would_not_load(tmp_path):
     path = tmp_path / "plan.npz"
-    with pytest.raises(InvalidValueError, match=r"events\[0\].site must be") as info:
-        save_plan(_plan(events=[(0.5, "robot/left", "", "p", "grasp")]), path)
+    with pytest.raises(InvalidValueError, match=r"events\[0\].part must be") as info:
+        save_plan(_plan(events=[(0.5, "robot/left", "strap_back", "", "grasp")]), path)
     assert str(path) in str(info.value)
     assert not list(tmp_path.iterdir())
 

@@ -210,3 +210,19 @@ def test_a_context_fits_each_item_once_and_hands_out_the_same_design():
     assert context.compiled == 2
     with pytest.raises(InvalidValueError, match="RunContext"):
         context_or_new("context")
+
+
+@pytest.mark.parametrize("subject", ["p5-female", "p95-male"])
+def test_the_item_name_tables_are_the_built_items(subject):
+    # scene.tasks.ITEM_PARTS / ITEM_GRASP_SITES (what demonstrations and plans are
+    # checked against) are the bodies and grasp sites doffsim.ppe builds.
+    from doffsim.demo.subjects import subject_from_name
+    from doffsim.ppe import PPE_ITEMS, build_ppe
+    from doffsim.scene.tasks import ITEM_GRASP_SITES, ITEM_PARTS
+
+    anthropometry = subject_from_name(subject).anthropometry
+    assert set(ITEM_PARTS) == set(ITEM_GRASP_SITES) == set(PPE_ITEMS)
+    for item in PPE_ITEMS:
+        design = build_ppe(item, anthropometry)
+        assert ITEM_PARTS[item] == tuple(b.name for b in design.spec.bodies)[1:]
+        assert set(ITEM_GRASP_SITES[item]) == set(design.grasp_sites)

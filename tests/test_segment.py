@@ -68,15 +68,15 @@ def test_two_grasps_give_two_phases_with_the_right_bounds():
 
 def test_a_two_hand_grasp_of_one_part_is_one_phase():
     events = [
-        grasp(0.1, grasper="human/left", site="strap_left"),
+        grasp(0.1, grasper="human/left", site="frame_front"),
         grasp(0.2, grasper="human/right"),
-        release(0.4, grasper="human/left", site="strap_left"),
+        release(0.4, grasper="human/left", site="frame_front"),
         release(0.6, grasper="human/right"),
     ]
     (segment,) = segment_demonstration(_demo(events))
     assert (segment.start_index, segment.end_index) == (10, 60)
     assert segment.graspers == ("human/left", "human/right")
-    assert segment.sites == ("strap_back", "strap_left")
+    assert segment.sites == ("frame_front", "strap_back")  # sorted
 
 
 def test_regrasping_while_the_other_hand_holds_does_not_split_the_phase():
@@ -190,19 +190,19 @@ def test_a_release_without_a_grasp_is_rejected():
     with pytest.raises(InvalidValueError, match="does not hold it"):
         segment_demonstration(_bare_demo([grasp(0.1), release(0.3, grasper="human/left")]))
     with pytest.raises(InvalidValueError, match="does not hold it"):
-        segment_demonstration(_bare_demo([grasp(0.1), release(0.3, site="strap_left")]))
+        segment_demonstration(_bare_demo([grasp(0.1), release(0.3, site="frame_front")]))
 
 
 def test_one_grasper_on_two_sites_holds_until_both_are_released():
     events = [
         grasp(0.1),
-        grasp(0.2, site="strap_left"),
+        grasp(0.2, site="frame_front"),
         release(0.3),
-        release(0.6, site="strap_left"),
+        release(0.6, site="frame_front"),
     ]
     (segment,) = segment_demonstration(_demo(events))
     assert (segment.start_index, segment.end_index) == (10, 60)
-    assert segment.sites == ("strap_back", "strap_left")
+    assert segment.sites == ("frame_front", "strap_back")  # sorted
 
 
 def test_bad_arguments_are_rejected():

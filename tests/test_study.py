@@ -3,12 +3,14 @@
 import csv
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
 
 import pytest
 
+from doffsim.cli import main
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.study import COLUMNS, CONDITIONS, StudyConfig, StudyRow, choose_assisted, run_study
 from doffsim.study import run as study_run
@@ -176,3 +178,207 @@ def test_rows_keep_ten_decimals_and_round_trip_through_their_files(tmp_path):
         StudyRow.from_csv_cells({**cells, "feasible": "yes"}, "here")
     with pytest.raises(InvalidValueError, match="condition"):
         StudyRow("goggles", "s01", "assisted_sometimes")
+
+
+# Damaged results folders -------------------------------------------------------------
+def _unit(out, task="goggles", subject="s01"):
+    return unit_path(out, task, subject)
+
+
+def _record_rows(path):
+    return json.loads(path.read_text())["rows"]
+
+
+def _write_rows(path, rows, schema=2):
+    path.write_text(json.dumps({"schema": schema, "rows": rows}))
+
+
+def _other_subject(out):
+    shutil.copy(_unit(out, subject="s02"), _unit(out))
+
+
+def _other_item(out):
+    shutil.copy(_unit(out, task="faceshield"), _unit(out))
+
+
+def _tampered_assisted(out):
+    rows = _record_rows(_unit(out))
+    rows[3]["lambda"] = 123.0
+    _write_rows(_unit(out), rows)
+
+
+def _row_dropped(out):
+    _write_rows(_unit(out), _record_rows(_unit(out))[:3])
+
+
+def _row_twice(out):
+    rows = _record_rows(_unit(out))
+    _write_rows(_unit(out), [rows[0], *rows])
+
+
+def _rows_reordered(out):
+    rows = _record_rows(_unit(out))
+    _write_rows(_unit(out), [rows[1], rows[0], *rows[2:]])
+
+
+def _extra_column(out):
+    rows = _record_rows(_unit(out))
+    rows[0]["comment"] = "hand-edited"
+    _write_rows(_unit(out), rows)
+
+
+def _missing_column(out):
+    rows = _record_rows(_unit(out))
+    del rows[2]["note"]
+    _write_rows(_unit(out), rows)
+
+
+def _wrong_type(out):
+    rows = _record_rows(_unit(out))
+    rows[0]["lambda"] = "a lot"
+    _write_rows(_unit(out), rows)
+
+
+def _folder(out):
+    _unit(out).unlink()
+    _unit(out).mkdir()
+
+
+def _fifo(out):
+    _unit(out).unlink()
+    os.mkfifo(_unit(out))
+
+
+DAMAGE = {
+    "another-subjects-rows": _other_subject,
+    "another-items-rows": _other_item,
+    "schema-1-no-rows": lambda out: _unit(out).write_text('{"schema": 1, "rows": []}'),
+    "schema-2-no-rows": lambda out: _unit(out).write_text('{"schema": 2, "rows": []}'),
+    "schema-3": lambda out: _write_rows(_unit(out), _record_rows(_unit(out)), schema=3),
+    "json-list": lambda out: _unit(out).write_text("[1, 2]"),
+    "json-null": lambda out: _unit(out).write_text("null"),
+    "not-json": lambda out: _unit(out).write_text("{ not json"),
+    "truncated": lambda out: _unit(out).write_bytes(_unit(out).read_bytes()[:300]),
+    "zero-bytes": lambda out: _unit(out).write_bytes(b""),
+    "binary": lambda out: _unit(out).write_bytes(bytes(range(256))),
+    "row-dropped": _row_dropped,
+    "row-twice": _row_twice,
+    "rows-reordered": _rows_reordered,
+    "extra-column": _extra_column,
+    "missing-column": _missing_column,
+    "wrong-type": _wrong_type,
+    "assisted-row-tampered": _tampered_assisted,
+    "a-folder": _folder,
+    "a-fifo": _fifo,
+    "deleted": lambda out: _unit(out).unlink(),
+}
+
+
+def _replaying_units(study, monkeypatch):
+    """run_unit replaced by the finished study's rows (the real one is tested below)."""
+    ran = []
+
+    def replay(config, task, index, recordings, videos=None):
+        name = f"s{index + 1:02d}"
+        ran.append((task, name))
+        return read_unit(unit_path(study, task, name))
+
+    monkeypatch.setattr(study_run, "run_unit", replay)
+    monkeypatch.setattr(study_run, "merge_recordings", lambda *args: [])  # not under test here
+    return ran
+
+
+@pytest.mark.parametrize("damage", list(DAMAGE))
+def test_resume_recomputes_a_damaged_unit_to_the_same_scores(study, tmp_path, monkeypatch,
+                                                             damage):
+    out = tmp_path / "damaged"
+    shutil.copytree(study, out)
+    DAMAGE[damage](out)
+    ran = _replaying_units(study, monkeypatch)
+    said = []
+    run_study(CONFIG, out, jobs=1, resume=True, notify=said.append)
+    assert ran == [("goggles", "s01")]  # that unit only, once
+    assert (out / "scores.csv").read_bytes() == (study / "scores.csv").read_bytes()
+    if damage != "deleted":  # reported by path, and kept
+        assert len(said) == 1 and str(_unit(out)) in said[0], said
+        assert (out / "units" / "goggles__s01.json.damaged").exists()
+
+
+def test_resume_reads_no_stray_file_and_rebuilds_the_tables(study, tmp_path, monkeypatch):
+    out = tmp_path / "stray"
+    shutil.copytree(study, out)
+    shutil.copy(_unit(out), out / "units" / "goggles__s09.json")  # not a subject of the study
+    (out / "scores.csv").write_text("garbage")
+    (out / "failures.txt").write_text("goggles s01: an earlier failure\n")
+    ran = _replaying_units(study, monkeypatch)
+    said = []
+    run_study(CONFIG, out, jobs=4, resume=True, notify=said.append)
+    assert ran == []
+    assert (out / "scores.csv").read_bytes() == (study / "scores.csv").read_bytes()
+    assert not (out / "failures.txt").exists()  # nothing failed this time
+    assert any("goggles__s09.json is not a unit of this study" in s for s in said)
+    assert any("jobs 4 capped at 1" in s for s in said)
+
+
+@pytest.mark.parametrize(
+    ("damage", "match"),
+    [
+        (lambda out: (out / "config.json").write_text("{ not json"), "cannot be read as JSON"),
+        (lambda out: (out / "config.json").write_text("[1, 2]"), "not a study's config.json"),
+        (lambda out: (out / "config.json").write_text('{"study": 3}'), "not a study's config"),
+        (lambda out: (out / "config.json").write_text(""), "cannot be read as JSON"),
+        (lambda out: (out / "config.json").unlink(), "holds unit files but no config.json"),
+        (lambda out: ((out / "config.json").unlink(), (out / "config.json").mkdir()),
+         "is not a regular file"),
+        (lambda out: (out / "config.json").write_text(json.dumps(
+            {"study": {**CONFIG.as_json(), "seed": 5}})), "other settings"),
+    ],
+    ids=["not-json", "json-list", "no-study-object", "empty", "deleted", "a-folder",
+         "other-seed"],
+)
+def test_resume_refuses_a_damaged_config_in_one_line_and_changes_nothing(study, tmp_path, damage,
+                                                                        match):
+    out = tmp_path / "bad-config"
+    shutil.copytree(study, out)
+    damage(out)
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
+    with pytest.raises(InvalidValueError, match=match) as info:
+        run_study(CONFIG, out, jobs=1, resume=True)
+    assert "\n" not in str(info.value)
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before
+
+
+def test_the_cli_refuses_a_damaged_config_in_one_line(study, tmp_path, capsys):
+    out = tmp_path / "cli"
+    shutil.copytree(study, out)
+    (out / "config.json").write_text("[]")
+    assert main(["experiment", "--resume", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "config.json" in err[0]
+
+
+def test_a_refused_study_writes_nothing(tmp_path):
+    with pytest.raises(InvalidValueError, match="subjects"):
+        run_study(StudyConfig(subjects=10_001), tmp_path / "never")
+    with pytest.raises(InvalidValueError, match="jobs"):
+        run_study(CONFIG, tmp_path / "never", jobs=0)
+    assert not (tmp_path / "never").exists()
+
+
+def test_damaged_units_are_recomputed_for_real_to_the_same_scores(study, tmp_path):
+    out = tmp_path / "real"
+    shutil.copytree(study, out)
+    _other_subject(out)  # goggles s01 holds s02's rows
+    _unit(out, "faceshield", "s02").write_text('{"schema": 1, "rows": []}')
+    said = []
+    run_study(CONFIG, out, jobs=2, resume=True, notify=said.append)
+    assert len(said) == 2, said
+    assert (out / "scores.csv").read_bytes() == (study / "scores.csv").read_bytes()
+
+
+def test_a_study_output_that_is_not_a_regular_file_is_refused_before_any_work(tmp_path):
+    out = tmp_path / "study"
+    (out / "scores.csv").mkdir(parents=True)
+    with pytest.raises(InvalidValueError, match=r"scores\.csv' is a folder"):
+        run_study(CONFIG, out)
+    assert sorted(p.name for p in out.iterdir()) == ["scores.csv"]  # nothing written

@@ -31,10 +31,11 @@ from doffsim.demo.steps import (
     minimum_jerk,
     palm_rotation,
 )
-from doffsim.demo.types import TREMOR_TIME, Demonstration, Subject
-from doffsim.errors import DoffsimError, unknown_name
+from doffsim.demo.types import TREMOR_TIME, Demonstration, Subject, check_seed
+from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.human import names
 from doffsim.ik.human import HandTarget, HumanIK
+from doffsim.ppe import PPE_ITEMS
 from doffsim.ppe.state import ON_BODY, STRAP_EXTENSION, TIE_RELEASED_PREFIX, PpeStateReader
 from doffsim.ppe.ties import TieMonitor
 from doffsim.scene.grasp import GraspError, GraspEvent, grasp, held_by, release
@@ -300,9 +301,20 @@ def run_script(
         context: The run's scenes (default a fresh one).
 
     Raises:
+        InvalidValueError: For an argument of the wrong type or out of range.
+        UnknownNameError: For an unknown item.
         ScriptError: If a hand misses the site it should grasp.
         ModelError: On MuJoCo warnings.
     """
+    if not isinstance(task, str) or task not in PPE_ITEMS:
+        raise unknown_name("PPE item", task, PPE_ITEMS)
+    if not isinstance(subject, Subject):
+        hint = (f" (for a name, use subject_from_name({subject!r}))"
+                if isinstance(subject, str) else "")
+        raise InvalidValueError(f"subject must be a Subject{hint}; got {type(subject).__name__}")
+    stance = Stance.parse(stance)
+    if seed is not None:
+        seed = check_seed(seed)
     model, handle = context_or_new(context).scene(subject.anthropometry, stance, ppe=task)
     if seed is None:
         seed = (subject.seed * 1_000_003 + zlib.crc32(task.encode())) % 2**32

@@ -51,6 +51,7 @@ from doffsim import npzio
 from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.npzio import HEADER_ENTRY, Header
+from doffsim.paths import check_output_path
 from doffsim.scene.grasp import GraspEvent
 from doffsim.stance import Stance
 
@@ -87,7 +88,7 @@ def save_demonstration(demo: Demonstration, path: str | os.PathLike[str]) -> Pat
         raise InvalidValueError(
             f"save_demonstration needs a Demonstration; got {type(demo).__name__}"
         )
-    path = npzio.check_path(path)
+    path = check_output_path(path, "demonstration file")
     arrays = {
         HEADER_ENTRY: npzio.header_array(demonstration_header(demo)),
         "times": demo.times,

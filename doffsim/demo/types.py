@@ -14,6 +14,7 @@ rely on them.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -22,10 +23,20 @@ import numpy as np
 from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.names import JOINTS
+from doffsim.human.tables import joint_limits
 from doffsim.ppe import PPE_ITEMS
 from doffsim.scene.grasp import GRASP_ACTIONS, GRASPERS, GraspEvent
+from doffsim.scene.tasks import ITEM_GRASP_SITES, ITEM_PARTS
 from doffsim.stance import Stance
-from doffsim.validation import FrozenMap, frozen, frozen64, real_array, real_scalar
+from doffsim.validation import (
+    FrozenMap,
+    check_frame_times,
+    check_ranges,
+    frozen,
+    frozen64,
+    real_array,
+    real_scalar,
+)
 
 #: Where a demonstration came from: simulated by doffsim, or recorded from a person.
 SOURCES = ("scripted", "recorded")
@@ -40,6 +51,24 @@ ROTATION_TOLERANCE = 1e-6
 TREMOR_TIME = 0.3
 #: numpy dtype kinds accepted for a PPE state channel: bool, int, uint, float.
 PPE_STATE_KINDS = "biuf"
+#: How far a human joint may lie outside the model's range (joint_ranges.csv,
+#: the root's ROOT_RANGES) before a demonstration or plan is refused: 10°
+#: for a hinge, 5 cm for the root's slides. A simulated person's soft joint
+#: limits give way by up to 0.023 rad (measured over 3 subjects × 5 items);
+#: a recorded person's range differs from a table's by a few degrees. A
+#: value beyond it is a unit or column mistake, not a posture.
+HUMAN_RANGE_TOLERANCE = {joint: 0.05 if joint in ("root_x", "root_y", "root_z")
+                         else math.radians(10.0) for joint in JOINTS}
+
+
+def check_human_ranges(name: str, values: np.ndarray, columns: tuple[str, ...]) -> None:
+    """Rejects human joint values outside their ranges by more than :data:`HUMAN_RANGE_TOLERANCE`.
+
+    Raises:
+        InvalidValueError: Naming the array, the joint, the frame and the value.
+    """
+    check_ranges(name, values, columns, joint_limits(), HUMAN_RANGE_TOLERANCE,
+                 " [rad; m] (a human joint's range, doffsim.human.tables.joint_limits)")
 
 
 @dataclass(frozen=True)
@@ -251,6 +280,7 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
             f"times[{i + 1}] = {float(times[i + 1])!r} is not after "
             f"times[{i}] = {float(times[i])!r}"
         )
+    check_frame_times("times", times)
     joint_names = _names("joint_names", demo.joint_names)
     for joint in joint_names:
         if joint not in JOINTS:
@@ -263,7 +293,13 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
             f"human_qpos must have shape (n, hd) = ({n}, {len(joint_names)}) for {n} frames "
             f"and {len(joint_names)} joint names; got shape {qpos.shape}"
         )
+    check_human_ranges("human_qpos", qpos, joint_names)
     part_names = _names("part_names", demo.part_names)
+    for part in part_names:
+        if part not in ITEM_PARTS[demo.task]:
+            raise InvalidValueError(
+                f"part_names holds {part!r}, which is not a part of the {demo.task} (its parts: "
+                f"{', '.join(ITEM_PARTS[demo.task])}); is the task right?")
     poses = frozen64(
         real_array("part_poses", demo.part_poses, "an array (n, k, 4, 4) of poses [m]"))
     if poses.shape != (n, len(part_names), 4, 4):
@@ -272,7 +308,7 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
             f"{n} frames and {len(part_names)} part names; got shape {poses.shape}"
         )
     _check_rigid(poses, part_names)
-    events = _grasp_events(demo.grasp_events, times, part_names)
+    events = _grasp_events(demo.grasp_events, times, part_names, demo.task)
     ppe_state = _ppe_state(demo.ppe_state, n)
     return {
         "stance": stance,
@@ -335,7 +371,7 @@ def _check_rigid(poses: np.ndarray, part_names: tuple[str, ...]) -> None:
 
 
 def _grasp_events(
-    events: object, times: np.ndarray, part_names: tuple[str, ...]
+    events: object, times: np.ndarray, part_names: tuple[str, ...], task: str
 ) -> tuple[GraspEvent, ...]:
     """The grasp events as checked :class:`GraspEvent` tuples."""
     if isinstance(events, (str, bytes)) or not isinstance(events, (tuple, list)):
@@ -370,8 +406,10 @@ def _grasp_events(
             raise InvalidValueError(
                 f"{where}.action {action!r} is not valid. Valid: {', '.join(GRASP_ACTIONS)}"
             )
-        if not isinstance(site, str) or not site:
-            raise InvalidValueError(f"{where}.site must be a non-empty string; got {site!r}")
+        if not isinstance(site, str) or site not in ITEM_GRASP_SITES[task]:
+            raise InvalidValueError(
+                f"{where}.site {site!r} is not a grasp site of the {task}. Valid: "
+                f"{', '.join(ITEM_GRASP_SITES[task])}")
         if not isinstance(part, str) or part not in part_names:
             raise InvalidValueError(
                 f"{where}.part {part!r} is not one of the demonstration's parts. "

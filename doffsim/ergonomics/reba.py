@@ -53,6 +53,7 @@ from doffsim.ergonomics.fields import (
     check_load,
 )
 from doffsim.errors import InvalidValueError
+from doffsim.validation import require
 
 """Largest magnitude [deg] accepted for any posture angle."""
 
@@ -327,6 +328,7 @@ def reba(p: RebaPosture) -> RebaResult:
     Returns:
         The score, its action level and every intermediate score.
     """
+    require("p", p, RebaPosture)
     trunk, neck, legs = _trunk(p), _neck(p), _legs(p)
     table_a = TABLE_A[trunk - 1][neck - 1][legs - 1]
     load = _load(p)

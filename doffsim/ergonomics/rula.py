@@ -64,6 +64,7 @@ from dataclasses import dataclass
 # The argument checks are shared with REBA so both report bad fields alike.
 from doffsim.ergonomics.fields import check_angle, check_flag, check_load
 from doffsim.errors import InvalidValueError
+from doffsim.validation import require
 
 LOAD_MODES = ("intermittent", "static", "repeated")
 """Accepted values of :attr:`RulaPosture.load_mode`."""
@@ -376,6 +377,7 @@ def rula(p: RulaPosture) -> RulaResult:
     Returns:
         The grand score, its action level and every intermediate score.
     """
+    require("p", p, RulaPosture)
     upper_arm, lower_arm, wrist = _upper_arm(p), _lower_arm(p), _wrist(p)
     wrist_twist = 2 if p.wrist_twist_near_end else 1
     table_a = TABLE_A[upper_arm - 1][lower_arm - 1][wrist - 1][wrist_twist - 1]

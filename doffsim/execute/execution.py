@@ -18,6 +18,7 @@ released item falls and comes to rest.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -26,8 +27,8 @@ import numpy as np
 
 from doffsim import contacts
 from doffsim.context import RunContext, context_or_new
-from doffsim.demo.types import TREMOR_TIME
-from doffsim.errors import unknown_name
+from doffsim.demo.types import TREMOR_TIME, check_seed
+from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.execute.safety import SafetyMonitor, SafetyReport
 from doffsim.human import names as human_names
 from doffsim.plan.plan import Plan
@@ -270,7 +271,19 @@ def execute_plan(plan: Plan, style_noise: bool = False, seed: int | None = None,
 
     Returns:
         The :class:`Execution`.
+
+    Raises:
+        InvalidValueError: For a ``plan`` that is not a Plan (a path: load it
+            with :func:`doffsim.plan.io.load_plan`), a bad flag or seed.
     """
+    if not isinstance(plan, Plan):
+        hint = (" (load a file with doffsim.load_plan)"
+                if isinstance(plan, (str, os.PathLike)) else "")
+        raise InvalidValueError(f"execute_plan needs a Plan{hint}; got {type(plan).__name__}")
+    if not isinstance(style_noise, bool):
+        raise InvalidValueError(f"style_noise must be True or False; got {style_noise!r}")
+    if seed is not None:
+        seed = check_seed(seed)
     tremor = plan.subject.style.tremor if style_noise else 0.0
     runner = _PlanRunner(plan, tremor, plan.subject.seed if seed is None else seed,
                          context_or_new(context))

@@ -167,7 +167,7 @@ class Anthropometry:
     calf_circumference: float
 
     def __post_init__(self) -> None:
-        if self.sex not in SEXES:
+        if not isinstance(self.sex, str) or self.sex not in SEXES:
             raise InvalidValueError(f"sex {self.sex!r} is not valid. Valid: {', '.join(SEXES)}")
         for name, (lo, hi) in FIELD_RANGES.items():
             value = getattr(self, name)

@@ -35,7 +35,7 @@ from doffsim.human.anthropometry import (
     HEAD_JOINT_BELOW_TRAGION,
     Anthropometry,
 )
-from doffsim.human.tables import face_landmarks, joint_ranges, segment_inertia
+from doffsim.human.tables import ROOT_RANGES, face_landmarks, joint_ranges, segment_inertia
 
 _HINGE = mujoco.mjtJoint.mjJNT_HINGE
 _SLIDE = mujoco.mjtJoint.mjJNT_SLIDE
@@ -244,13 +244,6 @@ def _hinge(b: _Build, body: mujoco.MjsBody, name: str, axis: tuple[float, ...]) 
     _position_actuator(b.spec, name, servo, (rng.lower, rng.upper))
 
 
-# Root joint ranges [m, rad]: room to step around the stance and to squat.
-ROOT_RANGES = {
-    "root_x": (-0.5, 0.5),
-    "root_y": (-0.5, 0.5),
-    "root_z": (-0.6, 0.1),
-    "root_yaw": (-math.pi, math.pi),
-}
 
 _DOWN = np.array([0.0, 0.0, -1.0])
 

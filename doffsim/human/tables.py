@@ -7,7 +7,16 @@ import functools
 import math
 from typing import NamedTuple
 
+from doffsim.human import names
 from doffsim.paths import models_dir
+
+#: Root joint ranges [m, rad]: room to step around the stance and to squat.
+ROOT_RANGES = {
+    "root_x": (-0.5, 0.5),
+    "root_y": (-0.5, 0.5),
+    "root_z": (-0.6, 0.1),
+    "root_yaw": (-math.pi, math.pi),
+}
 
 
 class JointRange(NamedTuple):
@@ -85,3 +94,16 @@ def segment_inertia(sex_code: str) -> dict[str, SegmentInertia]:
         for row in _rows("segment_inertia.csv")
         if row["sex"] == sex_code
     }
+
+
+@functools.cache
+def joint_limits() -> dict[str, tuple[float, float]]:
+    """Every joint of the human model (``names.JOINTS``) -> its (lower, upper) range [rad; m].
+
+    The model's own ranges: :data:`ROOT_RANGES` for the root, joint_ranges.csv
+    for the others.
+    """
+    ranges = joint_ranges()
+    return {joint: ROOT_RANGES[joint] if joint in ROOT_RANGES
+            else (ranges[names.joint_kind(joint)].lower, ranges[names.joint_kind(joint)].upper)
+            for joint in names.JOINTS}

@@ -54,7 +54,7 @@ from doffsim.metrics.hands_to_face import (
     resample_uniform,
 )
 from doffsim.metrics.manipulability import manipulability
-from doffsim.validation import real_array
+from doffsim.validation import real_array, require
 
 if TYPE_CHECKING:
     from doffsim.scene.handle import ArmIds, SceneHandle
@@ -164,6 +164,7 @@ def hands_to_face_from_trajectory(
     Raises:
         InvalidValueError: As :func:`hands_to_face_series`, or for a bad ``eps_d``.
     """
+    _require_scene(model, handle)
     series = hands_to_face_series(model, handle, times, qpos, rate_hz)
     return hands_to_face_score(series.values, eps_d)
 
@@ -246,6 +247,7 @@ def effort_from_trajectory(
         InvalidValueError: As :func:`effort_series`, for fewer than two
             samples (no duration), or a bad ``eps_e``.
     """
+    _require_scene(model, handle)
     series = effort_series(model, handle, times, qpos, method, rate_hz, **posture_options)
     t_end = float(np.asarray(times, dtype=float)[-1])
     durations = np.diff(np.append(series.times, t_end))
@@ -351,6 +353,7 @@ def robot_manipulability(
         UnknownNameError: For an arm not in the scene.
         InvalidValueError: For a bad qpos or ``rows``.
     """
+    _require_scene(model, handle)
     ids = _arm(handle, arm)
     rows = _check_rows(rows)
     q = _scene_configurations(model, "qpos", qpos, f"a 1-D array ({model.nq},) of scene qpos")
@@ -386,6 +389,7 @@ def robot_manipulability_sum(
         UnknownNameError: For an arm not in the scene.
         InvalidValueError: For a bad trajectory, no arms, or a bad ``rows``.
     """
+    _require_scene(model, handle)
     arms = (arms,) if isinstance(arms, str) else tuple(arms)
     if not arms:
         raise InvalidValueError("arms must name at least one arm; got none")
@@ -406,3 +410,11 @@ def robot_manipulability_sum(
                 _arm_jacobian(model, data, arm_ids.tool_site, arm_ids.dofs, rows)
             )
     return total
+
+
+def _require_scene(model: object, handle: object) -> None:
+    """Raises unless ``model`` is a compiled scene and ``handle`` its SceneHandle."""
+    from doffsim.scene.handle import SceneHandle  # the handle module reads this one's types
+
+    require("model", model, mujoco.MjModel, "mujoco.MjModel (from build_scene)")
+    require("handle", handle, SceneHandle, "SceneHandle (from build_scene)")

@@ -76,7 +76,7 @@ from doffsim.process.hold import RobotHold
 from doffsim.process.processed import ProcessedSegment
 from doffsim.scene.grasp import GraspEvent
 from doffsim.stance import Stance, stance_to_world
-from doffsim.validation import FrozenMap, frozen64
+from doffsim.validation import FrozenMap, frozen64, require
 
 if TYPE_CHECKING:  # the pipelines read the subject, they do not build one
     from doffsim.demo.types import Subject
@@ -393,6 +393,7 @@ def solve_support(setup: SupportSetup, seed: int = 0, population: int = 48,
         time_budget: Wall-clock budget [s], or None.
         context: The run's REBA cost field (default a fresh one).
     """
+    require("setup", setup, SupportSetup, "SupportSetup (from build_support)")
     context = context_or_new(context)
     n = setup.q_nominal.shape[0]
     dim = len(OFFSET_NAMES)
@@ -425,6 +426,7 @@ def support_plan(solution: SupportSolution, segment: int = 0) -> Plan:
         solution: From :func:`solve_support`.
         segment: Index of the segment in the demonstration's processed segments.
     """
+    require("solution", solution, SupportSolution, "SupportSolution (from solve_support)")
     setup = solution.setup
     dt = float(setup.times[1] - setup.times[0])
     approach = setup.q_approach

@@ -76,7 +76,7 @@ from doffsim.scene.grasp import GraspEvent
 from doffsim.scene.handle import SceneHandle
 from doffsim.scene.names import PPE_PREFIX
 from doffsim.stance import Stance, stance_to_world
-from doffsim.validation import FrozenMap
+from doffsim.validation import FrozenMap, require
 
 if TYPE_CHECKING:  # the pipelines read the subject, they do not build one
     from doffsim.demo.types import Subject
@@ -473,6 +473,7 @@ def solve_transfer(setup: TransferSetup, seed: int = 0, population: int = 48,
         time_budget: Wall-clock budget [s], or None.
         context: The run's IK (default a fresh one).
     """
+    require("setup", setup, TransferSetup, "TransferSetup (from build_transfer)")
     context = context_or_new(context)
     with RolloutEvaluator(setup.planning.model, nthread) as evaluator:
         problem = build_transfer_problem(setup, evaluator, knots)
@@ -502,6 +503,7 @@ def transfer_plan(solution: TransferSolution, segment: int = 0, *,
         segment: Index of the segment in the demonstration's processed segments.
         context: The run's scenes and IK (default a fresh one).
     """
+    require("solution", solution, TransferSolution, "TransferSolution (from solve_transfer)")
     context = context_or_new(context)
     setup = solution.setup
     ik = context.arm_ik(setup.tools)

@@ -72,6 +72,7 @@ from doffsim import npzio
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.human.names import JOINTS
 from doffsim.npzio import HEADER_ENTRY, Header
+from doffsim.paths import check_output_path
 from doffsim.plan.plan import ROBOT_JOINTS, Plan
 from doffsim.plan.scores import (
     checks_from_numbers,
@@ -121,7 +122,7 @@ def save_plan(plan: Plan, path: str | os.PathLike[str]) -> Path:
     """
     if not isinstance(plan, Plan):
         raise InvalidValueError(f"save_plan needs a Plan; got {type(plan).__name__}")
-    path = npzio.check_path(path)
+    path = check_output_path(path, "plan file")
     try:
         _check_names(plan.task, plan.events)
     except DoffsimError as exc:

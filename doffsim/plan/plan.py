@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from doffsim.demo.types import Subject
+from doffsim.demo.types import Subject, check_human_ranges
 from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.execute.safety import SafetyReport
 from doffsim.human.names import JOINTS
@@ -22,14 +22,29 @@ from doffsim.plan.scores import ExecutionChecks, Scores
 from doffsim.ppe import PPE_ITEMS
 from doffsim.robot import names as robot_names
 from doffsim.scene.grasp import GRASP_ACTIONS, GRASPERS, GraspEvent
+from doffsim.scene.tasks import ITEM_GRASP_SITES
 from doffsim.stance import Stance
-from doffsim.validation import FrozenMap, frozen64, real_array, real_scalar
+from doffsim.validation import (
+    FrozenMap,
+    check_frame_times,
+    check_ranges,
+    frozen64,
+    real_array,
+    real_scalar,
+)
 
 #: The two assistance variants of the thesis (§5): the robot pulls the PPE
 #: off a still person, or holds it still while the person moves out.
 VARIANTS = ("transfer", "support")
 #: Robot joint columns of :attr:`Plan.robot_qpos`: both arms, left then right.
 ROBOT_JOINTS = robot_names.arm_joints("left") + robot_names.arm_joints("right")
+#: Each robot column's (lower, upper) limit [rad].
+ROBOT_JOINT_LIMITS = {joint: robot_names.JOINT_RANGES[joint.split("_", 1)[1]]
+                      for joint in ROBOT_JOINTS}
+#: How far a plan's robot joint may lie outside Baxter's limit [rad]: the
+#: planners keep inside them; a simulated arm's soft limits give way by
+#: hundredths of a radian. A value beyond it cannot be commanded.
+ROBOT_RANGE_TOLERANCE = dict.fromkeys(ROBOT_JOINTS, 0.05)
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,9 +103,9 @@ class Plan:
     opened_ties: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        if self.task not in PPE_ITEMS:
+        if not isinstance(self.task, str) or self.task not in PPE_ITEMS:
             raise unknown_name("PPE item", self.task, PPE_ITEMS)
-        if self.variant not in VARIANTS:
+        if not isinstance(self.variant, str) or self.variant not in VARIANTS:
             raise unknown_name("plan variant", self.variant, VARIANTS)
         if not isinstance(self.subject, Subject):
             raise InvalidValueError(f"subject must be a Subject; got {type(self.subject).__name__}")
@@ -116,6 +131,10 @@ class Plan:
         n = times.size
         human = _shaped("human_qpos", self.human_qpos, (n, len(JOINTS)))
         robot = _shaped("robot_qpos", self.robot_qpos, (n, len(ROBOT_JOINTS)))
+        check_frame_times("times", times)
+        check_human_ranges("human_qpos", human, JOINTS)
+        check_ranges("robot_qpos", robot, ROBOT_JOINTS, ROBOT_JOINT_LIMITS, ROBOT_RANGE_TOLERANCE,
+                     " [rad] (Baxter's joint limits, doffsim.robot.names.JOINT_RANGES)")
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "human_qpos", human)
         object.__setattr__(self, "robot_qpos", robot)
@@ -125,6 +144,9 @@ class Plan:
                 raise unknown_name("grasper", e.grasper, GRASPERS)
             if e.action not in GRASP_ACTIONS:
                 raise unknown_name("grasp action", e.action, GRASP_ACTIONS)
+            if e.site not in ITEM_GRASP_SITES[self.task]:
+                raise unknown_name(f"grasp site of the {self.task} (event at {e.time!r} s)",
+                                   e.site, ITEM_GRASP_SITES[self.task])
             if not times[0] - 1e-9 <= e.time <= times[-1] + 1e-9:
                 raise InvalidValueError(
                     f"event {e} lies outside the plan's times [{times[0]}, {times[-1]}] s")

@@ -18,6 +18,7 @@ from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.ppe.enclosure import BodyEnclosure
 from doffsim.scene.handle import SceneHandle
 from doffsim.scene.names import HUMAN_PREFIX, PPE_PREFIX
+from doffsim.validation import require
 
 #: A strap within this of its lower limit has collapsed [m].
 COLLAPSED_WITHIN = 0.005
@@ -191,4 +192,7 @@ def ppe_state(model: mujoco.MjModel, data: mujoco.MjData, item: SceneHandle | st
         data: Its data, with current contacts (after ``mj_step`` or ``mj_forward``).
         item: The scene's handle or the worn item's name (``"goggles"``...).
     """
+    require("model", model, mujoco.MjModel)
+    require("data", data, mujoco.MjData)
+    require("item", item, (SceneHandle, str), "SceneHandle or an item name")
     return PpeStateReader(model, item).read(model, data)

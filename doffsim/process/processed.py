@@ -46,7 +46,7 @@ from doffsim.process.target_body import (
 from doffsim.scene.build import Scene
 from doffsim.segment import MIN_DURATION, Segment, segment_demonstration
 from doffsim.stance import Stance
-from doffsim.validation import FrozenMap, frozen, real_array, real_scalar
+from doffsim.validation import FrozenMap, frozen, real_array, real_scalar, require
 
 
 class Purified(NamedTuple):
@@ -410,6 +410,7 @@ def process_demonstration(
         InvalidValueError, UnknownNameError: As :func:`process_segment` and
             :func:`doffsim.segment.segment_demonstration`.
     """
+    require("demo", demo, Demonstration, "Demonstration (see load_demonstration)")
     context = context_or_new(context)
     _check_thresholds(eps_a, eps_v, min_step, margin)
     if segments is None:

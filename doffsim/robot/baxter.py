@@ -26,6 +26,9 @@ def check_tools(tools: Mapping[str, str] | None) -> dict[str, str]:
         UnknownNameError: For an unknown arm or tool name.
     """
     out = dict.fromkeys(names.ARMS, "gripper")
+    if tools is not None and not isinstance(tools, Mapping):
+        raise InvalidValueError(f"tools must be a mapping arm -> tool, e.g. {{'right': "
+                                f"'suction'}}; got {type(tools).__name__}")
     for arm, tool in (tools or {}).items():
         if arm not in names.ARMS:
             raise unknown_name("arm", arm, names.ARMS)

@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from doffsim.errors import DoffsimError
-from doffsim.paths import cache_dir
+from doffsim.paths import cache_dir, write_text_atomically
 from doffsim.robot import names
 from doffsim.robot.reference import baxter_mesh_dir, baxter_urdf_path
 
@@ -110,8 +110,7 @@ def convert_baxter_meshes(out: str | Path | None = None) -> Path:
             )
         manifest[body] = entries
     path = folder / MANIFEST
-    path.write_text(json.dumps(manifest, indent=1))
-    return path
+    return write_text_atomically(path, json.dumps(manifest, indent=1), "mesh manifest")
 
 
 def apply_baxter_meshes(spec: mujoco.MjSpec, folder: str | Path | None = None) -> None:

@@ -12,6 +12,18 @@ from __future__ import annotations
 ARMS = ("left", "right")
 ARM_JOINT_KINDS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 TOOLS = ("gripper", "suction")
+#: Joint kind -> (lower, upper) limit [rad]: the public Baxter URDF's
+#: ``<limit lower upper>`` (hpp-baxter, baxter.urdf; tests/test_baxter.py
+#: checks them against it), the same for both arms.
+JOINT_RANGES = {
+    "s0": (-1.70167993878, 1.70167993878),
+    "s1": (-2.147, 1.047),
+    "e0": (-3.05417993878, 3.05417993878),
+    "e1": (-0.05, 2.618),
+    "w0": (-3.059, 3.059),
+    "w1": (-1.57079632679, 2.094),
+    "w2": (-3.059, 3.059),
+}
 
 
 def arm_joints(arm: str) -> tuple[str, ...]:

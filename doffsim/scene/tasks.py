@@ -32,3 +32,25 @@ ROBOT_GRASP_SITES: Mapping[str, Mapping[str, str]] = FrozenMap({
     "hood": FrozenMap({"left": "fringe_right", "right": "fringe_left"}),
     "coverall": FrozenMap({"left": "shoulder_right", "right": "shoulder_left"}),
 })
+
+#: The bodies of each item (unprefixed, root first: a demonstration's
+#: ``part_names`` are among them), as ``doffsim.ppe`` builds them for every
+#: subject (tests/test_scene.py checks them against the built designs).
+ITEM_PARTS: Mapping[str, tuple[str, ...]] = FrozenMap({
+    "apron": ("apron", "middle", "skirt"),
+    "faceshield": ("faceshield", "strap", "band"),
+    "goggles": ("goggles", "strap", "band"),
+    "hood": ("hood", "cape"),
+    "coverall": ("coverall", "front_left", "front_right", "left_sleeve_upper",
+                 "left_sleeve_lower", "left_leg_upper", "left_leg_lower", "right_sleeve_upper",
+                 "right_sleeve_lower", "right_leg_upper", "right_leg_lower"),
+})
+#: The grasp sites of each item (``PpeDesign.grasp_sites``, checked likewise).
+ITEM_GRASP_SITES: Mapping[str, tuple[str, ...]] = FrozenMap({
+    "apron": ("neck_left", "neck_right", "waist_left", "waist_right"),
+    "faceshield": ("visor_lip", "headband_back"),
+    "goggles": ("strap_back", "frame_front"),
+    "hood": ("crown", "fringe_left", "fringe_right"),
+    "coverall": ("lapel_left", "lapel_right", "shoulder_left", "shoulder_right", "zipper_pull",
+                 "cuff_left", "cuff_right"),
+})

@@ -6,9 +6,11 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from doffsim.demo.subjects import MAX_SUBJECTS
 from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.ik.stance_grid import StanceGrid
 from doffsim.ppe import PPE_ITEMS
+from doffsim.validation import real_scalar
 
 #: Items whose support variant the thesis does not plan (Table 7.1: the
 #: coverall comes off by transfer motions only).
@@ -59,9 +61,16 @@ class StudyConfig:
     stance_thetas: tuple[float, ...] = STUDY_THETAS
 
     def __post_init__(self) -> None:
+        if isinstance(self.tasks, str) or not isinstance(self.tasks, (tuple, list)):
+            raise InvalidValueError(f"tasks must be a tuple of item names (of "
+                                    f"{', '.join(PPE_ITEMS)}); got {self.tasks!r}")
         object.__setattr__(self, "tasks", tuple(self.tasks))
         for name in ("stance_xs", "stance_ys", "stance_thetas"):
-            object.__setattr__(self, name, tuple(float(v) for v in getattr(self, name)))
+            values = getattr(self, name)
+            if isinstance(values, (str, bytes)) or not isinstance(values, (tuple, list)):
+                raise InvalidValueError(f"{name} must be a tuple of numbers; got {values!r}")
+            object.__setattr__(self, name, tuple(
+                real_scalar(f"{name}[{k}]", v, "a finite number") for k, v in enumerate(values)))
         for task in self.tasks:
             if task not in PPE_ITEMS:
                 raise unknown_name("PPE item", task, PPE_ITEMS)
@@ -69,16 +78,22 @@ class StudyConfig:
             raise InvalidValueError("tasks must name at least one item")
         if len(set(self.tasks)) != len(self.tasks):
             raise InvalidValueError(f"tasks must not repeat; got {self.tasks}")
-        for name in ("subjects", "seed", "population", "iterations"):
+        # CEM needs 2 candidates (it keeps at least 2 elites, doffsim.optimize.cem).
+        for name, lo, hi in (("subjects", 1, MAX_SUBJECTS), ("seed", 0, None),
+                             ("population", 2, None), ("iterations", 1, None)):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < (
-                    0 if name == "seed" else 1):
-                raise InvalidValueError(f"{name} must be an integer >= "
-                                        f"{0 if name == 'seed' else 1}; got {value!r}")
+            if (isinstance(value, bool) or not isinstance(value, int) or value < lo
+                    or (hi is not None and value > hi)):
+                bound = f"an integer in [{lo}, {hi}]" if hi is not None else f"an integer >= {lo}"
+                raise InvalidValueError(f"{name} must be {bound}; got {value!r}")
         for name in ("eps_d", "eps_e"):
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+            if (isinstance(value, bool) or not isinstance(value, (int, float))
+                    or not math.isfinite(value) or value < 0):
                 raise InvalidValueError(f"{name} must be a finite number >= 0; got {value!r}")
+        if not isinstance(self.record, bool):
+            raise InvalidValueError(f"record must be True or False; got {self.record!r}")
+        self.grid()  # the stance grid's own checks (empty, repeated, unsorted values)
 
     def as_json(self) -> dict:
         """The configuration as a JSON object."""

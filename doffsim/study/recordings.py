@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import secrets
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -17,6 +15,7 @@ from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError
 from doffsim.execute.execution import Execution
 from doffsim.metrics.scene_metrics import effort_series, hands_to_face_series
+from doffsim.paths import write_atomically
 from doffsim.plan.plan import Plan
 from doffsim.process.processed import ProcessedSegment
 from doffsim.viz.record import SceneRecorder
@@ -104,15 +103,14 @@ def merge_recordings(recordings: Path, out: Path, tasks: Sequence[str]) -> list[
         parts = sorted(recordings.glob(f"{task}__*.rrd"))
         if not parts:
             continue
-        target = out / f"{task}.rrd"
-        tmp = target.with_name(f".{target.name}.{secrets.token_hex(6)}.tmp")
-        with open(tmp, "wb") as f:
-            done = subprocess.run([sys.executable, "-m", "rerun", "rrd", "merge",
-                                   *map(str, parts)], stdout=f, stderr=subprocess.PIPE)
-        if done.returncode != 0:
-            tmp.unlink()
-            raise DoffsimError(f"merging the {task} recordings failed: "
-                               f"{done.stderr.decode(errors='replace')[-500:]}")
-        os.replace(tmp, target)
-        merged.append(target)
+
+        def merge(tmp: Path, parts: list[Path] = parts, task: str = task) -> None:
+            with open(tmp, "xb") as f:
+                done = subprocess.run([sys.executable, "-m", "rerun", "rrd", "merge",
+                                       *map(str, parts)], stdout=f, stderr=subprocess.PIPE)
+            if done.returncode != 0:
+                raise DoffsimError(f"merging the {task} recordings failed: "
+                                   f"{done.stderr.decode(errors='replace')[-500:]}")
+
+        merged.append(write_atomically(out / f"{task}.rrd", merge, "recording", suffix=False))
     return merged

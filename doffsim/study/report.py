@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from doffsim.paths import write_text_atomically
+from doffsim.paths import write_atomically, write_text_atomically
 from doffsim.study.rows import StudyRow, read_scores
 
 #: Thesis Table 7.2: hands-to-face score λ, (mean, std, outliers) per item,
@@ -156,9 +156,10 @@ def box_plot(rows: Sequence[StudyRow], tasks: Sequence[str], metric: str, label:
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend([boxes["boxes"][0], boxes["boxes"][1]], ["unassisted", "assisted"])
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    try:
+        return write_atomically(path, fig.savefig, "plot")
+    finally:
+        plt.close(fig)
 
 
 def write_report(out: Path, config) -> Mapping[str, Path]:

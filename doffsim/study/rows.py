@@ -99,7 +99,7 @@ class StudyRow:
     note: str = ""
 
     def __post_init__(self) -> None:
-        if self.condition not in CONDITIONS:
+        if not isinstance(self.condition, str) or self.condition not in CONDITIONS:
             raise InvalidValueError(
                 f"condition {self.condition!r} is not one of {', '.join(CONDITIONS)}")
         for name in _TEXT_COLUMNS:
@@ -245,14 +245,24 @@ def write_unit(out: Path, task: str, subject: str, rows: Sequence[StudyRow]) -> 
     return path
 
 
-def read_unit(path: Path) -> list[StudyRow]:
+def read_unit(path: Path, task: str | None = None, subject: str | None = None) -> list[StudyRow]:
     """Rows of a unit file (checked; schema 1 files, which kept CSV cells, are read too).
 
+    Args:
+        path: The unit file.
+        task: With ``subject``, the rows are also checked to be that
+            unit's (:func:`check_unit_rows`).
+        subject: The unit's subject (with ``task``).
+
     Raises:
-        InvalidValueError: For a file that cannot be read or is not a unit file.
+        InvalidValueError: For a file that cannot be read, is not a unit
+            file, or (with ``task`` and ``subject``) is not that unit's.
     """
+    path = Path(path)
+    if not path.is_file():  # a FIFO would block the read, a folder cannot be read
+        raise InvalidValueError(f"unit file {path} is not a regular file")
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise InvalidValueError(f"unit file {path} cannot be read: {exc}") from exc
     rows = data.get("rows") if isinstance(data, dict) else None
@@ -261,7 +271,47 @@ def read_unit(path: Path) -> list[StudyRow]:
         raise InvalidValueError(f"unit file {path} is not a doffsim study unit (schema "
                                 f"{UNIT_SCHEMA}, rows with the columns of scores.csv)")
     read = StudyRow.from_csv_cells if schema == 1 else StudyRow.from_record
-    return [read(r, f"unit file {path}, row {k}") for k, r in enumerate(rows)]
+    out = [read(r, f"unit file {path}, row {k}") for k, r in enumerate(rows)]
+    if task is not None and subject is not None:
+        check_unit_rows(out, task, subject, f"unit file {path}")
+    return out
+
+
+def check_unit_rows(rows: Sequence[StudyRow], task: str, subject: str, where: str) -> None:
+    """Checks that ``rows`` are what :func:`doffsim.study.unit.run_unit` gives for one unit.
+
+    One row per condition, in :data:`CONDITIONS` order, each of ``task`` and
+    ``subject``; the unassisted row scored, each variant row named for its
+    condition, and the ``assisted`` row the one :func:`choose_assisted`
+    picks from the variant rows (or the no-plan row when none has a λ).
+
+    Raises:
+        InvalidValueError: Naming ``where`` and the first thing that is not so.
+    """
+    conditions = tuple(r.condition for r in rows)
+    if conditions != CONDITIONS:
+        raise InvalidValueError(f"{where}: its rows are the conditions {list(conditions)}; a unit "
+                                f"has one row of each of {', '.join(CONDITIONS)}, in that order")
+    for row in rows:
+        if (row.task, row.subject) != (task, subject):
+            raise InvalidValueError(f"{where}: its {row.condition} row is of {row.task} "
+                                    f"{row.subject}, not of {task} {subject}")
+    unassisted, transfer, support, assisted = rows
+    if unassisted.variant or unassisted.hands_to_face is None:
+        raise InvalidValueError(f"{where}: the unassisted row has a variant or no λ")
+    for row, variant in ((transfer, "transfer"), (support, "support")):
+        if row.variant != variant:
+            raise InvalidValueError(f"{where}: the {row.condition} row names the variant "
+                                    f"{row.variant!r}, not {variant!r}")
+    chosen = choose_assisted([transfer, support])
+    if chosen is None:
+        same = assisted == StudyRow(task, subject, "assisted", "", feasible=False,
+                                    note=assisted.note)
+    else:
+        same = assisted == chosen.as_assisted()
+    if not same:
+        raise InvalidValueError(f"{where}: the assisted row is not the variant the study "
+                                "compares (the lower λ among the feasible safe removals)")
 
 
 def format_scores(rows: Sequence[StudyRow]) -> str:
@@ -280,7 +330,7 @@ def write_scores(out: Path, tasks: Sequence[str], subjects: Sequence[str]) -> Pa
         for subject in subjects:
             path = unit_path(out, task, subject)
             if path.exists():
-                rows += read_unit(path)
+                rows += read_unit(path, task, subject)
     path = Path(out) / "scores.csv"
     write_text_atomically(path, format_scores(rows))
     return path

@@ -7,25 +7,27 @@ unit files after every unit, so a killed run loses at most the units in
 flight, and ``resume=True`` skips the finished ones. Every random choice
 flows from the study seed, so the same configuration gives the same
 ``scores.csv`` byte for byte, in any order and with any number of jobs.
+A resumed run trusts no file it finds: ``config.json`` must be this
+study's and every unit file its unit's (:func:`verify_units`).
 """
 
 from __future__ import annotations
 
 import importlib.metadata as md
 import json
-import multiprocessing
 import os
 import secrets
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from doffsim.demo.subjects import simulated_subjects
 from doffsim.errors import DoffsimError, InvalidValueError
-from doffsim.paths import write_text_atomically
+from doffsim.paths import check_output_path, write_text_atomically
+from doffsim.processes import spawn_context, worker_setup
 from doffsim.study import report
 from doffsim.study.config import UNIT_SECONDS, StudyConfig
 from doffsim.study.recordings import merge_recordings
-from doffsim.study.rows import StudyRow, unit_path, write_scores, write_unit
+from doffsim.study.rows import StudyRow, read_unit, unit_path, write_scores, write_unit
 from doffsim.study.unit import run_unit
 
 
@@ -40,22 +42,108 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def _check_config(out: Path, config: StudyConfig, resume: bool) -> None:
+def _read_config(path: Path, out: Path) -> dict:
+    """The ``study`` object of an existing ``config.json``, or one line saying why not."""
+    damaged = (f"; it no longer says which study {out} holds, so its units cannot be trusted: "
+               "move the folder aside or choose another --out")
+    if not path.is_file():
+        raise InvalidValueError(f"{path} is not a regular file{damaged}")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise InvalidValueError(f"{path} cannot be read as JSON ({exc}){damaged}") from exc
+    study = data.get("study") if isinstance(data, dict) else None
+    if not isinstance(study, dict):
+        raise InvalidValueError(f"{path} is not a study's config.json (no \"study\" object)"
+                                f"{damaged}")
+    return study
+
+
+def _check_config(out: Path, config: StudyConfig, resume: bool) -> bool:
+    """Checks ``out`` against the study (reading only); True if ``config.json`` must be written.
+
+    Raises:
+        InvalidValueError: For a folder holding another study, a damaged
+            ``config.json``, results without one, or results without ``resume``.
+    """
     path = out / "config.json"
-    if path.exists():
-        previous = json.loads(path.read_text(encoding="utf-8")).get("study")
-        if previous != config.as_json():
-            if resume:
-                raise InvalidValueError(
-                    f"--resume: {out} holds a study with other settings ({previous}); use the "
-                    "same options or another --out")
-            raise InvalidValueError(f"{out} already holds a study; pass --resume to continue "
-                                    "it or choose another --out")
-        if not resume and any((out / "units").glob("*.json")):
-            raise InvalidValueError(f"{out} already holds results; pass --resume to continue")
+    units = sorted((out / "units").glob("*.json")) if (out / "units").is_dir() else []
+    if not (path.exists() or path.is_symlink()):
+        if units:
+            raise InvalidValueError(f"{out} holds unit files but no config.json, so nothing says "
+                                    "which study they belong to; choose another --out")
+        return True
+    previous = _read_config(path, out)
+    current = config.as_json()
+    if previous != current:
+        if resume:
+            differ = ", ".join(f"{key} {previous.get(key)!r} there, {current.get(key)!r} here"
+                               for key in sorted(set(previous) | set(current))
+                               if previous.get(key) != current.get(key))
+            raise InvalidValueError(
+                f"--resume: {out} holds a study with other settings ({differ}); use the "
+                "same options or another --out")
+        raise InvalidValueError(f"{out} already holds a study; pass --resume to continue "
+                                "it or choose another --out")
+    if not resume and units:
+        raise InvalidValueError(f"{out} already holds results; pass --resume to continue")
+    return False
+
+
+def _write_config(out: Path, config: StudyConfig) -> None:
     payload = {"study": config.as_json(), "versions": _versions(),
                "planner": "doffsim.planner (transfer and support pipelines)"}
-    write_text_atomically(path, json.dumps(payload, indent=1, sort_keys=True))
+    write_text_atomically(out / "config.json", json.dumps(payload, indent=1, sort_keys=True),
+                          "study configuration")
+
+
+def _set_aside(path: Path) -> Path:
+    """Moves a damaged unit file out of the way (``<name>.damaged[.k]``), keeping it."""
+    target = path.with_name(path.name + ".damaged")
+    k = 1
+    while target.exists() or target.is_symlink():
+        target = path.with_name(f"{path.name}.damaged.{k}")
+        k += 1
+    os.replace(path, target)
+    return target
+
+
+def verify_units(out: Path, tasks: Sequence[str], subjects: Sequence[str],
+                 notify: Callable[[str], None]) -> list[tuple[str, str]]:
+    """The units of ``out`` whose files hold their rows; every other unit file is set aside.
+
+    Each unit file is parsed and checked (:func:`doffsim.study.rows.read_unit`
+    with its item and subject: the unit's conditions, each once, in order,
+    with this version's columns). A file that fails is reported by path and
+    reason through ``notify`` and renamed to ``<name>.damaged`` (kept, not
+    read again), so its unit is computed again. Unit files of items or
+    subjects outside the study are reported and left alone (no table reads them).
+
+    Returns:
+        The finished (item, subject) pairs.
+    """
+    done = []
+    for task in tasks:
+        for subject in subjects:
+            path = unit_path(out, task, subject)
+            if not (path.exists() or path.is_symlink()):
+                continue
+            try:
+                read_unit(path, task, subject)
+            except InvalidValueError as exc:
+                try:
+                    kept = _set_aside(path)
+                except OSError as move:
+                    raise InvalidValueError(f"{exc}; it cannot be set aside ({move})") from exc
+                notify(f"{exc}: computing {task} {subject} again ({path.name} kept as {kept.name})")
+            else:
+                done.append((task, subject))
+    expected = {unit_path(out, t, s).name for t in tasks for s in subjects}
+    for path in sorted((out / "units").glob("*.json")):
+        if path.name not in expected:
+            notify(f"{path} is not a unit of this study (its items {', '.join(tasks)}, subjects "
+                   f"{subjects[0]}..{subjects[-1]}); ignored")
+    return done
 
 
 def _work(args: tuple) -> tuple[str, str, list[StudyRow] | str]:
@@ -73,26 +161,46 @@ def run_study(
     resume: bool = False,
     progress: Callable | None = None,
     video: bool = False,
+    notify: Callable[[str], None] | None = None,
 ) -> Path:
     """Runs (or resumes) a study; returns ``<out>/scores.csv``.
+
+    Everything is checked before anything is written: a refused call leaves
+    no file behind. On resume every unit file is verified
+    (:func:`verify_units`); a damaged one is reported, kept as
+    ``<name>.damaged`` and its unit computed again, so the resumed
+    ``scores.csv`` holds each unit's rows once. A damaged ``config.json``
+    stops the run (nothing then says which study the units are of).
 
     Args:
         config: The study.
         out: Output folder (created).
-        jobs: Local worker processes.
-        resume: Skip the units already written under ``out``.
+        jobs: Local worker processes (at most one per unit left to run).
+        resume: Continue the study in ``out``, skipping its finished units.
         progress: ``progress(total, initial)`` -> an object with ``update(n)``
             and ``close()`` (e.g. ``tqdm``), or None.
         video: Also render ``videos/<item>.mp4`` per item (the first subject,
             unassisted and the chosen assisted variant side by side).
+        notify: Called with one line per thing worth telling the user (a
+            damaged unit file set aside, ``jobs`` capped); None: say nothing.
 
     Raises:
-        InvalidValueError: For a folder holding another study, or bad ``jobs``.
+        InvalidValueError: For a bad ``config``, ``jobs`` or ``out``, a folder
+            holding another study or a damaged ``config.json``.
     """
+    if not isinstance(config, StudyConfig):
+        raise InvalidValueError(f"config must be a StudyConfig; got {type(config).__name__}")
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise InvalidValueError(f"jobs must be an integer >= 1; got {jobs!r}")
-    out = Path(out)
+    for name, value in (("resume", resume), ("video", video)):
+        if not isinstance(value, bool):
+            raise InvalidValueError(f"{name} must be True or False; got {value!r}")
+    notify = notify or (lambda line: None)
+    out = _check_out(out)
+    names = [s.name for s in simulated_subjects(config.subjects, config.seed)]
     recordings = out / "recordings" if config.record else None
+    new_config = _check_config(out, config, resume)
+    _check_outputs(out, config, video)
     try:
         (out / "units").mkdir(parents=True, exist_ok=True)
         if recordings is not None:
@@ -102,13 +210,17 @@ def run_study(
         probe.unlink()
     except OSError as exc:
         raise InvalidValueError(f"cannot write the study's results to {out}: {exc}") from exc
-    _check_config(out, config, resume)
-    names = [s.name for s in simulated_subjects(config.subjects, config.seed)]
+    if new_config:
+        _write_config(out, config)
+    done = set(verify_units(out, config.tasks, names, notify))
     videos = out / "videos" if video else None
     todo = [(config, task, i, name, recordings, videos) for task in config.tasks
-            for i, name in enumerate(names) if not unit_path(out, task, name).exists()]
+            for i, name in enumerate(names) if (task, name) not in done]
     # Longest first (stable: table order among equals).
     todo.sort(key=lambda args: -UNIT_SECONDS.get(args[1], 0.0))
+    if jobs > max(1, len(todo)):
+        notify(f"jobs {jobs} capped at {max(1, len(todo))}: the number of units left to run")
+        jobs = max(1, len(todo))
     total = len(config.tasks) * len(names)
     bar = progress(total, total - len(todo)) if progress else None
     failures = []
@@ -123,19 +235,55 @@ def run_study(
         if bar is not None:
             bar.update(1)
 
-    if jobs == 1:
-        for args in todo:
-            finished(_work(args))
-    else:
-        with multiprocessing.get_context("spawn").Pool(jobs) as pool:
-            for result in pool.imap_unordered(_work, todo):
-                finished(result)
-    if bar is not None:
-        bar.close()
+    try:
+        if jobs == 1:
+            for args in todo:
+                finished(_work(args))
+        else:
+            with spawn_context().Pool(jobs, initializer=worker_setup) as pool:
+                for result in pool.imap_unordered(_work, todo):
+                    finished(result)
+    finally:
+        if bar is not None:
+            bar.close()
     scores = write_scores(out, config.tasks, names)
+    stale = out / "failures.txt"
     if failures:
-        write_text_atomically(out / "failures.txt", "\n".join(failures) + "\n")
+        write_text_atomically(stale, "\n".join(failures) + "\n", "failure list")
+    elif stale.is_file():
+        stale.unlink()  # from an earlier run whose failed units have now run
     report.write_report(out, config)
     if recordings is not None:
         merge_recordings(recordings, out, config.tasks)
     return scores
+
+
+def _check_outputs(out: Path, config: StudyConfig, video: bool) -> None:
+    """Refuses, before any work, an output of the study that is there and not a regular file."""
+    files = ["config.json", "scores.csv", "table.md", "hands_to_face.png", "effort.png",
+             "failures.txt"]
+    if config.record:
+        files += [f"{task}.rrd" for task in config.tasks]
+    for name in files:
+        check_output_path(out / name, f"study's {name}")
+    folders = ["units"] + (["recordings"] if config.record else []) + (["videos"] if video else [])
+    for name in folders:
+        path = out / name
+        if (path.exists() or path.is_symlink()) and not path.is_dir():
+            raise InvalidValueError(f"cannot write the study's results to {out}: {path} is not "
+                                    "a folder")
+
+
+def _check_out(out: object) -> Path:
+    """``out`` as a folder path doffsim may fill, or one line saying why not."""
+    if isinstance(out, bytes) or not isinstance(out, (str, os.PathLike)):
+        raise InvalidValueError(f"out must be a folder path (str or os.PathLike); got "
+                                f"{type(out).__name__}")
+    text = os.fspath(out)
+    if not text.strip():
+        raise InvalidValueError("the output folder is empty ''; name a folder, e.g. results/run1")
+    path = Path(text)
+    if (path.exists() or path.is_symlink()) and not path.is_dir():
+        raise InvalidValueError(f"cannot write the study's results to {text}: it exists and is "
+                                "not a folder")
+    return path

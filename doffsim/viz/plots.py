@@ -10,6 +10,7 @@ import numpy as np
 
 from doffsim.errors import InvalidValueError
 from doffsim.ik.stance_search import CLOSEST_FIT, FEASIBLE, UNREACHABLE, StanceSearchResult
+from doffsim.paths import check_output_path, write_atomically
 from doffsim.stance import PEDESTAL_FOOTPRINT
 
 
@@ -43,10 +44,10 @@ def plot_cost_history(histories: Mapping[str, np.ndarray], path: str | Path,
     ax.legend()
     ax.set_title(title or "optimiser convergence")
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    try:
+        return write_atomically(path, fig.savefig, "plot")
+    finally:
+        plt.close(fig)
 
 
 _COLOURS = {FEASIBLE: "#2ca02c", CLOSEST_FIT: "#ff7f0e", UNREACHABLE: "#d62728"}
@@ -83,7 +84,7 @@ def plot_stance_grid(
         raise InvalidValueError(
             f"theta_index must be in [0, {len(grid.thetas)}); got {theta_index!r}"
         )
-    path = Path(path)
+    path = check_output_path(path, "plot")
     rank = {FEASIBLE: 0, CLOSEST_FIT: 1, UNREACHABLE: 2}
     best = np.full(grid.shape[:2], 3)
     for (i, j, k), st in zip(grid.cells, result.status, strict=True):
@@ -149,7 +150,9 @@ def plot_stance_grid(
     ax.set_xlim(min(x0, grid.xs[0]) - 0.1, grid.xs[-1] + 0.1)
     ax.set_ylim(min(y0, grid.ys[0]) - 0.1, max(y1, grid.ys[-1]) + 0.1)
     ax.grid(True, alpha=0.3)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return write_atomically(path, lambda tmp: fig.savefig(tmp, dpi=110, bbox_inches="tight"),
+                                "plot")
+    finally:
+        plt.close(fig)

@@ -54,6 +54,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from doffsim.errors import DoffsimError, InvalidValueError
+from doffsim.paths import check_output_path
 from doffsim.scene.names import HUMAN_PREFIX, PPE_PREFIX
 from doffsim.stance import Stance, stance_to_world
 
@@ -281,12 +282,7 @@ class SceneRecorder:
 
     @staticmethod
     def _check_path(path: object) -> Path:
-        try:
-            p = Path(os.fspath(path))  # type: ignore[arg-type]
-        except TypeError as exc:
-            raise InvalidValueError(f"path must be a file path, got {path!r}") from exc
-        if not p.name or p.is_dir():
-            raise InvalidValueError(f"path {str(p)!r} is a folder, not an .rrd file path")
+        p = check_output_path(path, "recording")
         folder = p.parent
         if not folder.is_dir():
             why = "is not a folder" if folder.exists() else "does not exist"

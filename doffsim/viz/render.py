@@ -11,6 +11,8 @@ import numpy as np
 from PIL import Image
 
 from doffsim.errors import DoffsimError, unknown_name
+from doffsim.paths import check_output_path, write_atomically
+from doffsim.validation import require
 
 
 class View(NamedTuple):
@@ -99,6 +101,8 @@ def render_image(
         DoffsimError: For an unknown view, a size beyond the offscreen
             buffer, or no OpenGL context (set MUJOCO_GL=egl when headless).
     """
+    require("model", model, mujoco.MjModel)
+    require("data", data, mujoco.MjData)
     camera = free_camera(lookat, view)
     with open_renderer(model, width, height) as renderer:
         option = mujoco.MjvOption()
@@ -121,10 +125,10 @@ def save_png(image: np.ndarray, path: str | Path) -> Path:
     Raises:
         DoffsimError: If the file cannot be written.
     """
-    path = Path(path)
+    path = check_output_path(path, "picture")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        Image.fromarray(image).save(path, format="PNG")
     except OSError as exc:
         raise DoffsimError(f"cannot write {path}: {exc}") from exc
-    return path
+    return write_atomically(path, lambda tmp: Image.fromarray(image).save(tmp, format="PNG"),
+                            "picture")

@@ -29,7 +29,8 @@ from doffsim.demo.replay import demonstration_scene
 from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.execute.execution import Execution
-from doffsim.paths import write_atomically
+from doffsim.paths import check_output_path, write_atomically
+from doffsim.validation import require
 from doffsim.viz.render import VIEWS, free_camera, open_renderer
 
 #: Frames per second of the videos (software GL renders ~15 frames/s of
@@ -69,6 +70,7 @@ def _lookat(stance) -> np.ndarray:
 def demonstration_clip(demo: Demonstration, label: str = "unassisted",
                        context: RunContext | None = None) -> Clip:
     """The unassisted demonstration in its own scene (parts at their recorded poses)."""
+    require("demo", demo, Demonstration, "Demonstration (see load_demonstration)")
     scene = demonstration_scene(demo, context)
     return Clip(scene.model, np.asarray(demo.times), scene.qpos, label, _lookat(demo.stance),
                 scene.part_bodies, np.asarray(demo.part_poses))
@@ -76,6 +78,7 @@ def demonstration_clip(demo: Demonstration, label: str = "unassisted",
 
 def execution_clip(execution: Execution, label: str) -> Clip:
     """An executed plan (the plan's frames, without the settling tail)."""
+    require("execution", execution, Execution, "Execution (from execute_plan)")
     n = execution.plan_frames
     return Clip(execution.model, np.asarray(execution.times[:n]), execution.qpos[:n], label,
                 _lookat(execution.plan.stance))
@@ -141,6 +144,10 @@ def write_side_by_side(path: str | os.PathLike[str], clips: Sequence[Clip], fps:
         DoffsimError: For no clips, a bad size, an unknown view, no OpenGL
             context, or a file that cannot be written.
     """
+    if isinstance(clips, (str, bytes)) or not isinstance(clips, Sequence) or not all(
+            isinstance(c, Clip) for c in clips):
+        raise InvalidValueError("clips must be a sequence of Clip (demonstration_clip, "
+                                f"execution_clip); got {clips!r:.60}")
     import imageio.v2 as imageio
 
     if not clips:
@@ -153,7 +160,7 @@ def write_side_by_side(path: str | os.PathLike[str], clips: Sequence[Clip], fps:
                                     f"got {value!r}")
     if isinstance(fps, bool) or not isinstance(fps, int) or fps <= 0:
         raise InvalidValueError(f"fps must be a positive integer; got {fps!r}")
-    path = Path(path)
+    path = check_output_path(path, "video")
     duration = max(float(c.times[-1] - c.times[0]) for c in clips)
     clock = np.arange(0.0, duration + 0.5 / fps, 1.0 / fps)
     streams = [_frames(c, c.times[0] + clock, view, width, height) for c in clips]

@@ -31,6 +31,6 @@ def script_for(task: str) -> tuple[Step, ...]:
     Raises:
         UnknownNameError: For an item without a script.
     """
-    if task not in SCRIPTS:
+    if not isinstance(task, str) or task not in SCRIPTS:
         raise unknown_name("doffing script", task, SCRIPTS)
     return SCRIPTS[task]()
