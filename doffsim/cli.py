@@ -25,7 +25,7 @@ from doffsim.demo.subjects import subject_from_name
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.evaluate import candidate_table, evaluated
 from doffsim.execute.execution import execute_plan
-from doffsim.paths import check_output_path
+from doffsim.paths import check_writable
 from doffsim.plan.io import load_plan, save_plan
 from doffsim.plan.plan import VARIANTS
 from doffsim.plan.scores import checks_to_numbers
@@ -117,7 +117,7 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     if args.view is not None and args.view not in VIEWS:
         raise unknown_name("view (--view)", args.view, VIEWS)
     if args.render is not None:
-        check_output_path(args.render, "picture (--render)")
+        check_writable(args.render, "picture (--render)")
     if args.ppe is not None and args.ppe not in PPE_ITEMS:
         raise unknown_name("PPE item (--ppe)", args.ppe, PPE_ITEMS)
     model, handle = build_scene(
@@ -129,8 +129,8 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     )
     data = mujoco.MjData(model)
     handle.reset(model, data)
-    if seconds > 0:
-        step_checked(model, data, round(seconds / model.opt.timestep))
+    if seconds > 0:  # at least one step for any time asked for
+        step_checked(model, data, max(1, round(seconds / model.opt.timestep)))
     subject = handle.subject
     worn = ""
     if handle.ppe_item is not None:
@@ -178,14 +178,15 @@ def _cmd_scene(args: argparse.Namespace) -> int:
 def _subject(text: str, seed: int):
     """A subject from ``--subject``: ``3`` or ``s03`` (simulated population), ``p50-female``."""
     text = str(text).strip()
-    return subject_from_name(f"s{int(text):02d}" if text.isdigit() else text, seed)
+    number = text.isascii() and text.isdigit()  # "²".isdigit() holds, int("²") fails
+    return subject_from_name(f"s{int(text):02d}" if number else text, seed)
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     if args.task not in PPE_ITEMS:
         raise unknown_name("PPE item", args.task, PPE_ITEMS)
     _count("--seed", args.seed, 0)
-    check_output_path(args.out, "demonstration file (--out)")
+    check_writable(args.out, "demonstration file (--out)")
     subject = _subject(args.subject, args.seed)
     demo = generate_demonstration(args.task, subject)
     path = save_demonstration(demo, args.out)
@@ -210,8 +211,12 @@ def _settings(args: argparse.Namespace):
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     settings = _settings(args)  # every option checked before the file is read
-    out = check_output_path(args.out, "plan file (--out)")
+    out = check_writable(args.out, "plan file (--out)")
     demo = load_demonstration(args.demo)
+    source = Path(args.demo)
+    if out.exists() and source.exists() and os.path.samefile(out, source):
+        raise InvalidValueError(f"--out {args.out} is the demonstration being planned; choose "
+                                "another file for the plan")
     print(f"planning {demo.task} by {demo.subject.name} ({demo.n_frames} frames)", flush=True)
     results = plan_demonstration(demo, settings, pick=args.pick)
     print(summary(results))
@@ -240,7 +245,7 @@ def _plot_segment(result, path) -> None:
 
 def _cmd_replay(args: argparse.Namespace) -> int:
     if args.rrd is not None:
-        check_output_path(args.rrd, "recording (--rrd)")
+        check_writable(args.rrd, "recording (--rrd)")
     plan = load_plan(args.plan)
     execution = execute_plan(plan)
     scored = evaluated(plan, execution)
@@ -298,10 +303,16 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
+    files = []
     for path in args.files:
-        if not Path(path).is_file():
-            raise InvalidValueError(f"{path} is not a file (a Rerun .rrd recording)")
-    return subprocess.call([sys.executable, "-m", "rerun", *args.files])
+        try:
+            regular = Path(path).is_file()
+        except OSError:  # a name too long
+            regular = False
+        if Path(path).suffix != ".rrd" or not regular:
+            raise InvalidValueError(f"{path!r} is not a Rerun recording (an existing .rrd file)")
+        files.append(str(Path(path).resolve()))  # absolute: never read as an option
+    return subprocess.call([sys.executable, "-m", "rerun", *files])
 
 
 def _cmd_baxter_meshes(args: argparse.Namespace) -> int:
@@ -455,7 +466,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"doffsim {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"\ndoffsim {args.command}: {_interrupted(args)}", file=sys.stderr)
+        print(f"doffsim {args.command}: {_interrupted(args)}", file=sys.stderr)
         return 130
 
 

@@ -228,7 +228,11 @@ def choose_plan(
         raise InvalidValueError(f"pick must be one of {', '.join(PICKS)}; got {pick!r}")
     if pick == "ask":
         show(candidate_table(plans))
-        answer = ask(f"choose a plan [0-{len(plans) - 1}]: ").strip()
+        try:
+            answer = ask(f"choose a plan [0-{len(plans) - 1}]: ").strip()
+        except EOFError:
+            raise InvalidValueError("no plan was chosen: the input ended (--pick ask reads the "
+                                    "choice from standard input)") from None
         if not answer.isdigit() or int(answer) >= len(plans):
             raise InvalidValueError(
                 f"the answer must be a plan index 0-{len(plans) - 1}; got {answer!r}")

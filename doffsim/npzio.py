@@ -65,14 +65,17 @@ def check_path(path: object) -> Path:
     """
     if not isinstance(path, (str, os.PathLike)):
         raise InvalidValueError(f"path must be a str or os.PathLike; got {type(path).__name__}")
-    if not str(os.fspath(path)).strip():
+    text = str(os.fspath(path))
+    if not text.strip():
         raise InvalidValueError("the file path is empty; name a file, e.g. out/result.npz")
+    if any(ord(c) < 32 for c in text):
+        raise InvalidValueError(f"the file path {text!r} holds a control character")
     return Path(path)
 
 
 def file_label(kind: str, path: Path) -> str:
     """How messages name a file: ``"<kind> file <path>"``, e.g. ``"plan file a.npz"``."""
-    return f"{kind} file {path}"
+    return f"{kind} file {path}"  # check_path refused control characters: one line
 
 
 def doffsim_version() -> str:
@@ -149,7 +152,11 @@ def read_entries(kind: str, path: Path) -> dict[str, np.ndarray]:
             objects, not a ``.npy`` member).
     """
     where = file_label(kind, path)
-    if not path.is_file():
+    try:
+        regular = path.is_file()
+    except (OSError, ValueError) as exc:  # a name too long, a NUL byte
+        raise InvalidValueError(f"{where} cannot be read: {exc}") from exc
+    if not regular:
         raise InvalidValueError(f"{where} does not exist or is not a file")
     try:
         loaded = np.load(path, allow_pickle=False)

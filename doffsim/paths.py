@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import importlib.resources
+import json
 import os
 import secrets
 import stat
@@ -55,8 +56,10 @@ def check_output_path(path: object, what: str = "output file") -> Path:
     """``path`` as a :class:`~pathlib.Path` that a doffsim writer may replace.
 
     A writer puts its file next to ``path`` and renames it over ``path``;
-    that is right for a new name or an existing regular file (or a link to
-    one) and wrong for anything else, which the rename would replace.
+    that is right for a new name or an existing regular file and wrong for
+    anything else, which the rename would replace. A symbolic link is
+    followed: the path returned is its target, so the link stays and its
+    target gets the new file.
 
     Args:
         path: Where to write.
@@ -74,16 +77,18 @@ def check_output_path(path: object, what: str = "output file") -> Path:
     text = os.fspath(path)
     if not isinstance(text, str) or not text.strip():
         raise InvalidValueError(f"the {what} path is empty; name a file, e.g. out/result")
-    if "\0" in text:
-        raise InvalidValueError(f"the {what} path {text!r} holds a NUL character")
+    if any(ord(c) < 32 for c in text):  # NUL, newline...: no file name, or a two-line message
+        raise InvalidValueError(f"the {what} path {text!r} holds a control character")
     if text.endswith(("/", os.sep)) or Path(text).name in ("", ".", ".."):
         raise InvalidValueError(f"the {what} path {text!r} names a folder, not a file")
     out = Path(text)
+    if out.is_symlink():  # write through the link: the rename would replace the link itself
+        out = Path(os.path.realpath(out))
     try:
         mode = os.stat(out).st_mode
     except FileNotFoundError:
         mode = None
-    except OSError as exc:  # a parent that is a file, a loop of links, no permission
+    except OSError as exc:  # a parent that is a file, a loop of links, a name too long
         raise InvalidValueError(f"cannot write the {what} {text!r}: {exc.strerror or exc}") from exc
     if mode is not None and not stat.S_ISREG(mode):
         kind = ("a folder" if stat.S_ISDIR(mode) else "a character device"
@@ -96,6 +101,46 @@ def check_output_path(path: object, what: str = "output file") -> Path:
     if parent.exists() and not parent.is_dir():
         raise InvalidValueError(f"cannot write the {what} {text!r}: {parent} is not a folder")
     return out
+
+
+def check_writable(path: object, what: str = "output file") -> Path:
+    """:func:`check_output_path`, and the nearest existing folder above ``path`` is writable.
+
+    For a command to refuse an output before its work, not after it.
+
+    Raises:
+        InvalidValueError: As :func:`check_output_path`, or for a folder that
+            cannot be written.
+    """
+    out = check_output_path(path, what)
+    folder = out.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        raise InvalidValueError(f"cannot write the {what} {str(out)!r}: the folder {str(folder)!r}"
+                                " is not writable")
+    return out
+
+
+def read_json(path: str | os.PathLike[str], what: str) -> object:
+    """The JSON value a regular file holds.
+
+    Args:
+        path: The file.
+        what: How messages name it (``"unit file a.json"``).
+
+    Raises:
+        InvalidValueError: For a path that is not a regular file (a FIFO
+            would block the read), a file that cannot be read, or text that
+            is not JSON.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InvalidValueError(f"{what} is not a regular file")
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise InvalidValueError(f"{what} cannot be read as JSON ({exc})") from exc
 
 
 def write_text_atomically(path: str | os.PathLike[str], text: str,

@@ -12,11 +12,14 @@ reason, never silently dropped.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
+
+import numpy as np
 
 from doffsim.context import RunContext, context_or_new
 from doffsim.demo.types import Demonstration
@@ -83,12 +86,11 @@ class PlannerSettings:
             raise InvalidValueError("variants must name at least one of " + ", ".join(VARIANTS))
         if len(set(self.variants)) != len(self.variants):
             raise InvalidValueError(f"variants must not repeat; got {self.variants}")
-        # CEM keeps at least 2 elites (doffsim.optimize.cem), so it needs 2 candidates.
-        for name, minimum in (("population", 2), ("iterations", 1), ("knots", 1), ("seed", 0),
-                              ("workers", 1)):
-            _check_int(name, getattr(self, name), minimum)
-        if self.nthread is not None:
-            _check_int("nthread", self.nthread, 1, "None (every CPU) or ")
+        for name, (lo, hi) in SETTING_RANGES.items():
+            if name != "nthread" or self.nthread is not None:
+                object.__setattr__(self, name, check_count(
+                    name, getattr(self, name), lo, hi, "None (every CPU) or "
+                    if name == "nthread" else ""))
         if self.time_budget is not None:
             real_scalar("time_budget", self.time_budget, "None or a number of seconds > 0",
                         0.0, strict=True)
@@ -97,17 +99,48 @@ class PlannerSettings:
                                     f"{type(self.grid).__name__}")
         if not isinstance(self.style_noise, bool):
             raise InvalidValueError(f"style_noise must be True or False; got {self.style_noise!r}")
-        for name in ("eps_d", "eps_e"):
-            if isinstance(getattr(self, name), bool):
-                raise InvalidValueError(f"{name} must be a number >= 0; got {getattr(self, name)}")
-            object.__setattr__(self, name, real_scalar(name, getattr(self, name),
-                                                       "a finite number >= 0", 0.0))
+        object.__setattr__(self, "eps_d", check_margin("eps_d", self.eps_d))
+        object.__setattr__(self, "eps_e", check_margin("eps_e", self.eps_e))
 
 
-def _check_int(name: str, value: object, minimum: int, other: str = "") -> None:
-    """Raises unless ``value`` is an int >= ``minimum`` (a bool is not one)."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise InvalidValueError(f"{name} must be {other}an integer >= {minimum}; got {value!r}")
+#: Accepted range of each count of :class:`PlannerSettings` (and the study's).
+#: CEM keeps at least 2 elites (doffsim.optimize.cem), so it needs 2
+#: candidates; the upper bounds keep a typo from asking for terabytes (a
+#: population is one batch of rollouts) or days of work.
+SETTING_RANGES = {"population": (2, 4096), "iterations": (1, 1000), "knots": (1, 64),
+                  "seed": (0, 2**63 - 1), "workers": (1, 256), "nthread": (1, 1024)}
+#: Accepted ε_d [m] and ε_e [score]: a margin of up to 2 m about the face
+#: (more counts every frame), an effort level up to REBA's highest score, 15.
+MARGIN_RANGES = {"eps_d": (0.0, 2.0), "eps_e": (0.0, 15.0)}
+
+
+def check_count(name: str, value: object, lo: int, hi: int, other: str = "") -> int:
+    """``value`` as a Python int in [lo, hi] (numpy integers too; a bool is not one).
+
+    Raises:
+        InvalidValueError: Naming ``name``, the value and the range.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not (
+            lo <= value <= hi):
+        raise InvalidValueError(f"{name} must be {other}an integer in [{lo}, {hi}]; "
+                                f"got {value!r}")
+    return int(value)
+
+
+def check_margin(name: str, value: object) -> float:
+    """ε_d (> 0, [m]) or ε_e (>= 0) as a float within :data:`MARGIN_RANGES`.
+
+    Raises:
+        InvalidValueError: Naming the margin, the value and the range.
+    """
+    lo, hi = MARGIN_RANGES[name]
+    strict = name == "eps_d"  # λ divides by ε_d (eq. 4.1)
+    ok = not isinstance(value, (bool, np.bool_)) and isinstance(value, (int, float, np.number))
+    number = float(value) if ok else math.nan
+    if not (math.isfinite(number) and (lo < number if strict else lo <= number) and number <= hi):
+        raise InvalidValueError(f"{name} must be a number in {'(' if strict else '['}{lo:g}, "
+                                f"{hi:g}]; got {value!r}")
+    return number
 
 
 @dataclass(frozen=True, eq=False)

@@ -45,7 +45,9 @@ class Stance(NamedTuple):
         """
         parts = value.split(",") if isinstance(value, str) else value
         try:
-            if isinstance(parts, (bytes, dict)) or any(isinstance(v, bool) for v in parts):
+            if isinstance(parts, (bytes, dict)) or any(
+                    isinstance(v, bool) or (isinstance(v, str) and not isinstance(value, str))
+                    for v in parts):
                 raise TypeError("not numbers")
             numbers = [float(v) for v in parts]
         except (TypeError, ValueError) as exc:

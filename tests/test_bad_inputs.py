@@ -91,11 +91,11 @@ CLI_CASES = [
     (["scene", "--width", "0"], "--width 0"),
     (["scene", "--height", "100000"], "--height 100000"),
     (["plan", "missing.npz"], "missing.npz"),
-    (["plan", "missing.npz", "--population", "-1"], "population must be an integer >= 2; got -1"),
-    (["plan", "missing.npz", "--population", "1"], "population must be an integer >= 2"),
-    (["plan", "missing.npz", "--iterations", "0"], "iterations must be an integer >= 1; got 0"),
-    (["plan", "missing.npz", "--workers", "0"], "workers must be an integer >= 1"),
-    (["plan", "missing.npz", "--seed", "-3"], "seed must be an integer >= 0"),
+    (["plan", "missing.npz", "--population", "-1"], "population must be an integer in [2, 4096]"),
+    (["plan", "missing.npz", "--population", "1"], "population must be an integer in [2, 4096]"),
+    (["plan", "missing.npz", "--iterations", "0"], "iterations must be an integer in [1, 1000]"),
+    (["plan", "missing.npz", "--workers", "0"], "workers must be an integer in [1, 256]"),
+    (["plan", "missing.npz", "--seed", "-3"], "seed must be an integer in [0, "),
     (["plan", "missing.npz", "--variants", ",,"], "item 1 is empty"),
     (["plan", "missing.npz", "--variants", "transfer,transfer"], "appears more than once"),
     (["plan", "missing.npz", "--variants", "teleport"], "'teleport' is not one of"),
@@ -110,17 +110,31 @@ CLI_CASES = [
     (["experiment", "--tasks", "goggles,goggles"], "'goggles' appears more than once"),
     (["experiment", "--subjects", "0"], "subjects"),
     (["experiment", "--subjects", "1000000000"], "subjects must be an integer in [1, 10000]"),
-    (["experiment", "--population", "1"], "population must be an integer >= 2"),
-    (["experiment", "--iterations", "0"], "iterations must be an integer >= 1"),
-    (["experiment", "--seed", "-1"], "seed must be an integer >= 0"),
+    (["experiment", "--population", "1"], "population must be an integer in [2, 4096]"),
+    (["experiment", "--iterations", "0"], "iterations must be an integer in [1, 1000]"),
+    (["experiment", "--seed", "-1"], "seed must be an integer in [0, "),
     (["experiment", "--eps-d", "nan"], "eps_d"),
     (["experiment", "--eps-e", "-1"], "eps_e"),
     (["experiment", "--jobs", "0"], "--jobs 0"),
     (["experiment", "--jobs", "-4"], "--jobs -4"),
     (["experiment", "--out", ""], "--out ''"),
     (["experiment", "--out", "/dev/null"], "not a folder"),
-    (["view", "missing.rrd"], "missing.rrd is not a file"),
+    (["view", "missing.rrd"], "'missing.rrd' is not a Rerun recording"),
     (["baxter-meshes", "--out", ""], "--out ''"),
+    # Found by a hostile sweep of the first version of these checks.
+    (["demo", "goggles", "--subject", "²"], "'²'"),
+    (["demo", "goggles", "--out", "a\nb.npz"], "control character"),
+    (["scene", "--render", "out.jpg"], "written as PNG; name it *.png"),
+    (["scene", "--render", "a\nb.png"], "control character"),
+    (["plan", "missing.npz", "--population", "1000000000000"], "[2, 4096]"),
+    (["plan", "a" * 300 + ".npz"], "File name too long"),
+    (["replay", "a" * 300 + ".npz"], "File name too long"),
+    (["view", "a" * 300 + ".rrd"], "is not a Rerun recording"),
+    (["view", "--", "--version"], "'--version' is not a Rerun recording"),
+    (["experiment", "--eps-d", "0"], "eps_d must be a number in (0, 2]"),
+    (["experiment", "--eps-d", "1e308"], "eps_d must be a number in (0, 2]"),
+    (["experiment", "--eps-e", "16"], "eps_e must be a number in [0, 15]"),
+    (["experiment", "--population", "1000000000000"], "[2, 4096]"),
 ]
 
 
@@ -330,6 +344,10 @@ def test_a_pipeline_given_a_demonstration_says_what_it_takes(demo):
         plan_segment(demo, 0)
 
 
+def _end_of_input(prompt):
+    raise EOFError
+
+
 # Wrong types at the public entry points ----------------------------------------------
 @pytest.mark.parametrize(
     ("make", "match"),
@@ -348,18 +366,18 @@ def test_a_pipeline_given_a_demonstration_says_what_it_takes(demo):
          "tools must be a mapping"),
         (lambda: execute_plan("plan.npz"), r"needs a Plan \(load a file with doffsim.load_plan\)"),
         (lambda: execute_plan(_plan(), style_noise="yes"), "style_noise must be True or False"),
-        (lambda: PlannerSettings(population=-1), "population must be an integer >= 2; got -1"),
-        (lambda: PlannerSettings(iterations=0), "iterations must be an integer >= 1"),
+        (lambda: PlannerSettings(population=-1), r"population must be .* \[2, 4096\]; got -1"),
+        (lambda: PlannerSettings(iterations=0), r"iterations must be an integer in \[1, 1000\]"),
         (lambda: PlannerSettings(variants="transfer"), "variants must be a tuple"),
         (lambda: PlannerSettings(variants=("transfer", "transfer")), "must not repeat"),
-        (lambda: PlannerSettings(nthread=0), "nthread must be None .* or an integer >= 1"),
+        (lambda: PlannerSettings(nthread=0), r"nthread must be None .* in \[1, 1024\]"),
         (lambda: PlannerSettings(time_budget=-1.0), "time_budget"),
         (lambda: PlannerSettings(time_budget=math.inf), "time_budget"),
         (lambda: PlannerSettings(eps_d=math.nan), "eps_d"),
         (lambda: PlannerSettings(grid=[0.9]), "grid must be None or a StanceGrid"),
         (lambda: PlannerSettings(seed=1.5), "seed must be an integer"),
         (lambda: StudyConfig(subjects=10**9), r"subjects must be an integer in \[1, 10000\]"),
-        (lambda: StudyConfig(population=1), "population must be an integer >= 2"),
+        (lambda: StudyConfig(population=1), r"population must be an integer in \[2, 4096\]"),
         (lambda: StudyConfig(tasks="goggles"), "tasks must be a tuple"),
         (lambda: StudyConfig(stance_xs=("near",)), r"stance_xs\[0\] must be a finite number"),
         (lambda: StudyConfig(stance_ys=(0.0, 0.0)), "ys must be strictly increasing"),
@@ -370,6 +388,18 @@ def test_a_pipeline_given_a_demonstration_says_what_it_takes(demo):
         (lambda: run_study(StudyConfig(subjects=1), 3), "out must be a folder path"),
         (lambda: run_study(StudyConfig(subjects=1), "/tmp/never", resume="yes"),
          "resume must be True or False"),
+        (lambda: build_scene("p50-female", Stance("0.8", 0, 3)), "three numbers"),
+        (lambda: choose_plan([_plan()], pick="ask", ask=_end_of_input, show=lambda s: None),
+         "the input ended"),
+        (lambda: load_demonstration("a" * 5000 + ".npz"), "cannot be read"),
+        (lambda: load_demonstration("a\0b.npz"), "control character"),
+        (lambda: _plan(tools={}, events=[(0.01, "robot/right", "frame_front", "goggles",
+                                          "grasp")]), "names no tool for it"),
+        (lambda: _plan(tools={"right": "gripper"},
+                       events=[(0.01, "robot/right", "frame_front", "goggles", "grasp")]),
+         "taken with a suction"),
+        (lambda: _plan(stance=(0.05, 0.0, math.pi)), "pedestal"),
+        (lambda: StudyConfig(eps_d=-0.0), "eps_d"),
     ],
     ids=lambda v: "" if callable(v) else v[:40],
 )
@@ -448,16 +478,45 @@ def _unknown_site(header):
     header["grasp_events"][1]["site"] = "nose"
 
 
+def _far_parts(entries):
+    poses = entries["part_poses"].copy()
+    poses[..., :3, 3] += 1e6
+    entries["part_poses"] = poses
+
+
+def _flag_of_seven(entries):
+    entries["ppe_state_0"] = entries["ppe_state_0"].astype(np.int64) * 7
+
+
+def _renamed_channel(header):
+    header["ppe_state"][0]["name"] = "worn"
+
+
+def _on_the_pedestal(header):
+    header["stance"] = {"x": 0.05, "y": 0.0, "theta": 3.14}
+
+
+def _bad_subject_name(header):
+    header["subject"]["name"] = "a\nb"
+
+
 @pytest.mark.parametrize(
     ("arrays", "header", "match"),
     [
+        (_far_parts, None, r"part_poses\[0, 0\] .* further than 10.0 m .*in metres"),
+        (_flag_of_seven, lambda header: header["ppe_state"][0].update(dtype="int64"),
+         r"ppe_state\['on_body'\] is a flag .* got 7"),
+        (None, _renamed_channel, "channel 'worn' doffsim does not know"),
+        (None, _on_the_pedestal, "pedestal"),
+        (None, _bad_subject_name, "control characters"),
         (_set_elbow, None,
          r"human_qpos\[200, \d+\] \(left_elbow_flexion, frame 200\) = 1000000.0 is outside"),
         (_scale_times, None, r"times\[1\] - times\[0\] = .*e\+29\d s; .*in seconds"),
         (None, _to_faceshield, "'goggles', which is not a part of the faceshield.*task right"),
         (None, _unknown_site, r"grasp_events\[1\].site 'nose' is not a grasp site of the goggles"),
     ],
-    ids=["elbow-1e6-rad", "times-1e300", "header-task-changed", "unknown-site"],
+    ids=["parts-1e6-m", "flag-7", "unknown-channel", "stance-on-pedestal", "name-newline",
+         "elbow-1e6-rad", "times-1e300", "header-task-changed", "unknown-site"],
 )
 def test_a_demonstration_file_that_cannot_be(demo_file, tmp_path, arrays, header, match):
     path = _rewrite(demo_file, tmp_path / "bad.npz", arrays, header)
@@ -476,6 +535,47 @@ def test_a_plan_file_with_an_impossible_robot_joint(tmp_path):
     bad = _rewrite(path, tmp_path / "bad.npz", far)
     with pytest.raises(DoffsimError, match=r"robot_qpos\[0, 1\] \(left_s1, frame 0\) = 100.0"):
         load_plan(bad)
+
+
+@pytest.mark.parametrize(
+    ("numbers", "match"),
+    [
+        ({"scores": {"lambda": 0.0, "E_reba": 1.0, "E_rula": 1.0, "duration": 1.0, "MS": 2.0,
+                     "S": 123.0}}, r"S = 123.0, but E_REBA \+ λ \+ 1/MS = 1.5"),
+        ({"scores": {"lambda": 0.0, "E_reba": 1.0, "E_rula": 1.0, "duration": 1.0, "MS": 2.0,
+                     "S": -5.0}}, "score must be a finite real number >= 0"),
+        ({"checks": {"off_body": 3.0, "robot_penetration": 0.0}}, "off_body must be 1"),
+    ],
+    ids=["S-not-eq-5.19", "S-negative", "flag-3"],
+)
+def test_a_plan_file_with_impossible_numbers(tmp_path, numbers, match):
+    path = save_plan(_plan(), tmp_path / "plan.npz")
+    bad = _rewrite(path, tmp_path / "bad.npz", None, lambda header: header.update(numbers))
+    with pytest.raises(DoffsimError, match=match):
+        load_plan(bad)
+
+
+def test_planning_a_demonstration_into_itself_is_refused(demo_file, tmp_path, capsys):
+    path = tmp_path / "d.npz"
+    path.write_bytes(demo_file.read_bytes())
+    assert main(["plan", str(path), "--out", str(path)]) == 2
+    assert "is the demonstration being planned" in capsys.readouterr().err
+    assert path.read_bytes() == demo_file.read_bytes()
+
+
+def test_an_output_link_is_written_through(demo, tmp_path):
+    target = tmp_path / "real.npz"
+    target.write_bytes(b"old")
+    link = tmp_path / "link.npz"
+    link.symlink_to(target)
+    save_demonstration(demo, link)
+    assert link.is_symlink() and load_demonstration(target).task == demo.task
+
+
+def test_numpy_integers_are_counts():
+    config = StudyConfig(subjects=np.int64(2), population=np.int32(4))
+    assert type(config.subjects) is int and json.dumps(config.as_json())
+    assert PlannerSettings(population=np.int64(4)).population == 4
 
 
 def test_ranges_keep_their_tolerance():

@@ -52,12 +52,12 @@ def _fields(**changes):
         robot_qpos=rng.uniform(*np.array([ROBOT_JOINT_LIMITS[j] for j in ROBOT_JOINTS]).T,
                                size=(N, len(ROBOT_JOINTS))),
         events=(
-            GraspEvent(0.5, "robot/left", "strap_back", "band", "grasp"),
-            GraspEvent(1.5, "robot/left", "strap_back", "band", "release"),
+            GraspEvent(0.5, "robot/right", "frame_front", "goggles", "grasp"),
+            GraspEvent(1.5, "robot/right", "frame_front", "goggles", "release"),
         ),
         costs={"effort": 1.25, "legibility": 0.1 + 0.2, "total": 3.5},
         scores=Scores(hands_to_face=0.7, effort_reba=4.0, effort_rula=3.0, duration=2.0,
-                      manipulability=0.02, score=57.7),
+                      manipulability=0.02, score=54.7),
         feasible=False,
         safety=SAFETY,
         checks=ExecutionChecks(off_body=True, robot_penetration=1e-4, grasp_failures=1,
@@ -204,7 +204,7 @@ def test_plan_rejects_what_a_file_could_not_hold(changes, match):
 def test_save_rejects_what_would_not_load(tmp_path):
     path = tmp_path / "plan.npz"
     with pytest.raises(InvalidValueError, match=r"events\[0\].part must be") as info:
-        save_plan(_plan(events=[(0.5, "robot/left", "strap_back", "", "grasp")]), path)
+        save_plan(_plan(events=[(0.5, "robot/right", "frame_front", "", "grasp")]), path)
     assert str(path) in str(info.value)
     assert not list(tmp_path.iterdir())
 

@@ -41,7 +41,7 @@ def test_variants_in_two_processes_equal_one_process(demo):
 
 @pytest.mark.parametrize("workers", [0, -1, 1.5, "2", True])
 def test_a_bad_number_of_workers_is_refused(workers):
-    with pytest.raises(DoffsimError, match=r"workers must be an integer >= 1"):
+    with pytest.raises(DoffsimError, match=r"workers must be an integer in \[1, 256\]"):
         PlannerSettings(workers=workers)
 
 

@@ -225,4 +225,4 @@ def test_the_item_name_tables_are_the_built_items(subject):
     for item in PPE_ITEMS:
         design = build_ppe(item, anthropometry)
         assert ITEM_PARTS[item] == tuple(b.name for b in design.spec.bodies)[1:]
-        assert set(ITEM_GRASP_SITES[item]) == set(design.grasp_sites)
+        assert dict(ITEM_GRASP_SITES[item]) == dict(design.grasp_sites)

@@ -382,3 +382,14 @@ def test_a_study_output_that_is_not_a_regular_file_is_refused_before_any_work(tm
     with pytest.raises(InvalidValueError, match=r"scores\.csv' is a folder"):
         run_study(CONFIG, out)
     assert sorted(p.name for p in out.iterdir()) == ["scores.csv"]  # nothing written
+
+
+def test_a_second_run_on_the_same_folder_is_refused(study, tmp_path):
+    import fcntl
+
+    out = tmp_path / "busy"
+    shutil.copytree(study, out)
+    with open(out / ".lock", "a") as held:  # as a run in progress holds it
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(InvalidValueError, match="another doffsim run is writing"):
+            run_study(CONFIG, out, resume=True)

@@ -25,9 +25,10 @@ from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.names import JOINTS
 from doffsim.human.tables import joint_limits
 from doffsim.ppe import PPE_ITEMS
+from doffsim.ppe.state import ON_BODY, STRAP_EXTENSION, TIE_RELEASED_PREFIX
 from doffsim.scene.grasp import GRASP_ACTIONS, GRASPERS, GraspEvent
 from doffsim.scene.tasks import ITEM_GRASP_SITES, ITEM_PARTS
-from doffsim.stance import Stance
+from doffsim.stance import Stance, check_stance
 from doffsim.validation import (
     FrozenMap,
     check_frame_times,
@@ -51,6 +52,11 @@ ROTATION_TOLERANCE = 1e-6
 TREMOR_TIME = 0.3
 #: numpy dtype kinds accepted for a PPE state channel: bool, int, uint, float.
 PPE_STATE_KINDS = "biuf"
+#: Largest |strap_extension| accepted [m]: a head strap stretches centimetres.
+MAX_STRAP_EXTENSION = 1.0
+#: Farthest a PPE part may be from the robot base [m] (the scene is a few
+#: metres across; a part beyond it is a unit or column mistake).
+MAX_PART_DISTANCE = 10.0
 #: How far a human joint may lie outside the model's range (joint_ranges.csv,
 #: the root's ROOT_RANGES) before a demonstration or plan is refused: 10°
 #: for a hinge, 5 cm for the root's slides. A simulated person's soft joint
@@ -126,8 +132,10 @@ class Subject:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name.strip():
-            raise InvalidValueError(f"Subject.name must be a non-empty string; got {self.name!r}")
+        if (not isinstance(self.name, str) or not self.name.strip()
+                or any(ord(c) < 32 for c in self.name)):
+            raise InvalidValueError(f"Subject.name must be a non-empty string without control "
+                                    f"characters; got {self.name!r}")
         if not isinstance(self.anthropometry, Anthropometry):
             raise InvalidValueError(
                 "Subject.anthropometry must be an Anthropometry; got "
@@ -262,6 +270,7 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
     # parse() converts to floats and checks finiteness (a Stance it returns as is).
     raw = tuple(demo.stance) if isinstance(demo.stance, Stance) else demo.stance
     stance = Stance.parse(raw)
+    check_stance(stance, demo.subject.anthropometry)
     if not isinstance(demo.source, str) or demo.source not in SOURCES:
         raise InvalidValueError(f"source {demo.source!r} is not valid. Valid: {', '.join(SOURCES)}")
     times = frozen64(real_array("times", demo.times, "an array (n,) of frame times [s]"))
@@ -308,6 +317,13 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
             f"{n} frames and {len(part_names)} part names; got shape {poses.shape}"
         )
     _check_rigid(poses, part_names)
+    far = np.linalg.norm(poses[..., :3, 3], axis=-1) > MAX_PART_DISTANCE
+    if far.any():
+        i, j = (int(v) for v in np.argwhere(far)[0])
+        raise InvalidValueError(
+            f"part_poses[{i}, {j}] (part {part_names[j]!r}, frame {i}) is at "
+            f"{poses[i, j, :3, 3].tolist()} m, further than {MAX_PART_DISTANCE} m from the robot "
+            "base (are the positions in metres?)")
     events = _grasp_events(demo.grasp_events, times, part_names, demo.task)
     ppe_state = _ppe_state(demo.ppe_state, n)
     return {
@@ -463,5 +479,21 @@ def _ppe_state(state: object, n: int) -> FrozenMap:
         if arr.dtype.kind == "f" and not np.isfinite(arr).all():
             i = int(np.argmax(~np.isfinite(arr)))
             raise InvalidValueError(f"{where} must be finite; got {arr[i]} at frame {i}")
+        if name == ON_BODY or name.startswith(TIE_RELEASED_PREFIX):
+            bad = ~np.isin(arr, (0, 1))
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise InvalidValueError(f"{where} is a flag (true/false, or 1/0); got "
+                                        f"{arr[i].item()!r} at frame {i}")
+        elif name == STRAP_EXTENSION:
+            bad = np.abs(arr) > MAX_STRAP_EXTENSION
+            if bad.any():
+                i = int(np.argmax(bad))
+                raise InvalidValueError(f"{where} = {arr[i].item()!r} m at frame {i}; a strap "
+                                        f"stretches at most {MAX_STRAP_EXTENSION} m")
+        else:
+            raise InvalidValueError(
+                f"ppe_state has a channel {name!r} doffsim does not know; its channels are "
+                f"{ON_BODY}, {STRAP_EXTENSION} and {TIE_RELEASED_PREFIX}<tie>")
         out[name] = frozen(arr, arr.dtype.newbyteorder("="))
     return FrozenMap(out)

@@ -23,7 +23,7 @@ from doffsim.ppe import PPE_ITEMS
 from doffsim.robot import names as robot_names
 from doffsim.scene.grasp import GRASP_ACTIONS, GRASPERS, GraspEvent
 from doffsim.scene.tasks import ITEM_GRASP_SITES
-from doffsim.stance import Stance
+from doffsim.stance import Stance, check_stance
 from doffsim.validation import (
     FrozenMap,
     check_frame_times,
@@ -110,6 +110,7 @@ class Plan:
         if not isinstance(self.subject, Subject):
             raise InvalidValueError(f"subject must be a Subject; got {type(self.subject).__name__}")
         object.__setattr__(self, "stance", Stance.parse(self.stance))
+        check_stance(self.stance, self.subject.anthropometry)
         for arm, tool in dict(self.tools).items():
             if arm not in robot_names.ARMS:
                 raise unknown_name("arm", arm, robot_names.ARMS)
@@ -144,9 +145,21 @@ class Plan:
                 raise unknown_name("grasper", e.grasper, GRASPERS)
             if e.action not in GRASP_ACTIONS:
                 raise unknown_name("grasp action", e.action, GRASP_ACTIONS)
-            if e.site not in ITEM_GRASP_SITES[self.task]:
+            sites = ITEM_GRASP_SITES[self.task]
+            if e.site not in sites:
                 raise unknown_name(f"grasp site of the {self.task} (event at {e.time!r} s)",
-                                   e.site, ITEM_GRASP_SITES[self.task])
+                                   e.site, sites)
+            if e.grasper.startswith("robot/"):
+                arm = e.grasper.split("/", 1)[1]
+                if arm not in self.tools:
+                    raise InvalidValueError(
+                        f"the event at {e.time!r} s uses the {arm} arm, but tools "
+                        f"{dict(self.tools)} names no tool for it")
+                if self.tools[arm] != sites[e.site]:
+                    raise InvalidValueError(
+                        f"the event at {e.time!r} s takes the {self.task}'s {e.site} with the "
+                        f"{arm} arm's {self.tools[arm]}; that site is taken with a "
+                        f"{sites[e.site]}")
             if not times[0] - 1e-9 <= e.time <= times[-1] + 1e-9:
                 raise InvalidValueError(
                     f"event {e} lies outside the plan's times [{times[0]}, {times[-1]}] s")

@@ -42,14 +42,15 @@ class Scores:
     score: float | None = None
 
     def __post_init__(self) -> None:
+        # Each is a sum of non-negative terms (thesis eqs. 4.2, 4.3, 5.19, 6.14).
         for name in ("hands_to_face", "effort_reba", "effort_rula", "duration"):
             object.__setattr__(self, name, real_scalar(name, getattr(self, name),
-                                                       "a finite real number"))
+                                                       "a finite real number >= 0", 0.0))
         for name in ("manipulability", "score"):
             value = getattr(self, name)
             if value is not None:
-                object.__setattr__(self, name, real_scalar(name, value,
-                                                           "a finite real number or None"))
+                object.__setattr__(self, name, real_scalar(
+                    name, value, "a finite real number >= 0 or None", 0.0))
 
 
 @dataclass(frozen=True)
@@ -95,6 +96,19 @@ def scores_to_numbers(scores: Scores | None) -> dict[str, float]:
             if getattr(scores, name) is not None}
 
 
+#: Relative agreement a file's S must have with E_REBA + λ + 1/MS (the same
+#: float operations give it exactly; a number written by hand does not).
+SCORE_TOLERANCE = 1e-9
+
+
+def _flag(numbers: Mapping[str, float], key: str, where: str) -> bool:
+    """A flag a plan file keeps as 1.0 or 0.0."""
+    value = numbers[key]
+    if value not in (0.0, 1.0):
+        raise InvalidValueError(f"{where}: {key} must be 1 (true) or 0 (false); got {value!r}")
+    return value == 1.0
+
+
 def scores_from_numbers(numbers: Mapping[str, float], where: str = "scores") -> Scores | None:
     """The :class:`Scores` a plan file's numbers hold; None for none.
 
@@ -108,7 +122,19 @@ def scores_from_numbers(numbers: Mapping[str, float], where: str = "scores") -> 
     if missing:
         raise InvalidValueError(f"{where} lacks {', '.join(missing)}; it needs "
                                 f"{', '.join(required)} (and MS, S where the robot moved)")
-    return Scores(**{name: numbers.get(key) for name, key in _SCORE_NUMBERS})
+    try:
+        scores = Scores(**{name: numbers.get(key) for name, key in _SCORE_NUMBERS})
+    except InvalidValueError as exc:
+        raise InvalidValueError(f"{where}: {exc}") from exc
+    if scores.score is not None:
+        if not scores.manipulability:
+            raise InvalidValueError(f"{where} holds S = {scores.score!r} without an MS > 0")
+        expected = scores.effort_reba + scores.hands_to_face + 1.0 / scores.manipulability
+        if not math.isclose(scores.score, expected, rel_tol=SCORE_TOLERANCE):
+            raise InvalidValueError(
+                f"{where} holds S = {scores.score!r}, but E_REBA + λ + 1/MS = {expected!r} "
+                "(thesis eq. 5.19)")
+    return scores
 
 
 def checks_to_numbers(checks: ExecutionChecks | None) -> dict[str, float]:
@@ -142,7 +168,7 @@ def checks_from_numbers(numbers: Mapping[str, float],
         if value < 0 or value != math.floor(value):
             raise InvalidValueError(f"{where}: {name} must be a whole number >= 0; got {value}")
         counts[name] = int(value)
-    return ExecutionChecks(off_body=numbers["off_body"] > 0.5,
+    return ExecutionChecks(off_body=_flag(numbers, "off_body", where),
                            robot_penetration=float(numbers["robot_penetration"]), **counts,
                            **{name: numbers.get(name) for name in _CLOSURE})
 
@@ -185,7 +211,7 @@ def safety_from_numbers(numbers: Mapping[str, float],
         peak_force=peak, limits=ISO_TS_15066_LIMITS,
         max_tool_speed_near_head=float(numbers["max_tool_speed_near_head"]),
         unsafe_regions=tuple(r for r in REGIONS if peak[r] > ISO_TS_15066_LIMITS[r]))
-    if "safe" in numbers and (numbers["safe"] > 0.5) != report.safe:
+    if "safe" in numbers and _flag(numbers, "safe", where) != report.safe:
         raise InvalidValueError(
             f"{where} holds safe = {numbers['safe']}, but the peak forces say "
             f"{'safe' if report.safe else 'unsafe: ' + ', '.join(report.unsafe_regions)}")

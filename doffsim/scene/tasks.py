@@ -45,12 +45,15 @@ ITEM_PARTS: Mapping[str, tuple[str, ...]] = FrozenMap({
                  "left_sleeve_lower", "left_leg_upper", "left_leg_lower", "right_sleeve_upper",
                  "right_sleeve_lower", "right_leg_upper", "right_leg_lower"),
 })
-#: The grasp sites of each item (``PpeDesign.grasp_sites``, checked likewise).
-ITEM_GRASP_SITES: Mapping[str, tuple[str, ...]] = FrozenMap({
-    "apron": ("neck_left", "neck_right", "waist_left", "waist_right"),
-    "faceshield": ("visor_lip", "headband_back"),
-    "goggles": ("strap_back", "frame_front"),
-    "hood": ("crown", "fringe_left", "fringe_right"),
-    "coverall": ("lapel_left", "lapel_right", "shoulder_left", "shoulder_right", "zipper_pull",
-                 "cuff_left", "cuff_right"),
+#: The grasp sites of each item and the robot tool that takes each (``"hand"``:
+#: the person's only), as ``PpeDesign.grasp_sites`` (checked likewise).
+ITEM_GRASP_SITES: Mapping[str, Mapping[str, str]] = FrozenMap({
+    "apron": FrozenMap(dict.fromkeys(("neck_left", "neck_right", "waist_left", "waist_right"),
+                                     "gripper")),
+    "faceshield": FrozenMap({"visor_lip": "suction", "headband_back": "hand"}),
+    "goggles": FrozenMap({"strap_back": "hand", "frame_front": "suction"}),
+    "hood": FrozenMap({"crown": "hand", "fringe_left": "gripper", "fringe_right": "gripper"}),
+    "coverall": FrozenMap({**dict.fromkeys(("lapel_left", "lapel_right", "shoulder_left",
+                                            "shoulder_right", "cuff_left", "cuff_right"),
+                                           "gripper"), "zipper_pull": "hand"}),
 })

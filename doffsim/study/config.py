@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from doffsim.demo.subjects import MAX_SUBJECTS
 from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.ik.stance_grid import StanceGrid
+from doffsim.planner import SETTING_RANGES, check_count, check_margin
 from doffsim.ppe import PPE_ITEMS
 from doffsim.validation import real_scalar
 
@@ -78,19 +79,14 @@ class StudyConfig:
             raise InvalidValueError("tasks must name at least one item")
         if len(set(self.tasks)) != len(self.tasks):
             raise InvalidValueError(f"tasks must not repeat; got {self.tasks}")
-        # CEM needs 2 candidates (it keeps at least 2 elites, doffsim.optimize.cem).
-        for name, lo, hi in (("subjects", 1, MAX_SUBJECTS), ("seed", 0, None),
-                             ("population", 2, None), ("iterations", 1, None)):
-            value = getattr(self, name)
-            if (isinstance(value, bool) or not isinstance(value, int) or value < lo
-                    or (hi is not None and value > hi)):
-                bound = f"an integer in [{lo}, {hi}]" if hi is not None else f"an integer >= {lo}"
-                raise InvalidValueError(f"{name} must be {bound}; got {value!r}")
+        # The planner's ranges (doffsim.planner.SETTING_RANGES, MARGIN_RANGES).
+        ranges = {"subjects": (1, MAX_SUBJECTS), "seed": SETTING_RANGES["seed"],
+                  "population": SETTING_RANGES["population"],
+                  "iterations": SETTING_RANGES["iterations"]}
+        for name, (lo, hi) in ranges.items():
+            object.__setattr__(self, name, check_count(name, getattr(self, name), lo, hi))
         for name in ("eps_d", "eps_e"):
-            value = getattr(self, name)
-            if (isinstance(value, bool) or not isinstance(value, (int, float))
-                    or not math.isfinite(value) or value < 0):
-                raise InvalidValueError(f"{name} must be a finite number >= 0; got {value!r}")
+            object.__setattr__(self, name, check_margin(name, getattr(self, name)))
         if not isinstance(self.record, bool):
             raise InvalidValueError(f"record must be True or False; got {self.record!r}")
         self.grid()  # the stance grid's own checks (empty, repeated, unsorted values)

@@ -25,7 +25,7 @@ import numpy as np
 
 from doffsim.errors import InvalidValueError
 from doffsim.evaluate import choose
-from doffsim.paths import write_text_atomically
+from doffsim.paths import read_json, write_text_atomically
 from doffsim.plan.scores import Scores
 from doffsim.stance import Stance
 
@@ -258,13 +258,7 @@ def read_unit(path: Path, task: str | None = None, subject: str | None = None) -
         InvalidValueError: For a file that cannot be read, is not a unit
             file, or (with ``task`` and ``subject``) is not that unit's.
     """
-    path = Path(path)
-    if not path.is_file():  # a FIFO would block the read, a folder cannot be read
-        raise InvalidValueError(f"unit file {path} is not a regular file")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise InvalidValueError(f"unit file {path} cannot be read: {exc}") from exc
+    data = read_json(path, f"unit file {path}")
     rows = data.get("rows") if isinstance(data, dict) else None
     schema = data.get("schema") if isinstance(data, dict) else None
     if schema not in (1, UNIT_SCHEMA) or not isinstance(rows, list):

@@ -13,16 +13,18 @@ study's and every unit file its unit's (:func:`verify_units`).
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import importlib.metadata as md
 import json
 import os
 import secrets
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from doffsim.demo.subjects import simulated_subjects
 from doffsim.errors import DoffsimError, InvalidValueError
-from doffsim.paths import check_output_path, write_text_atomically
+from doffsim.paths import check_output_path, read_json, write_text_atomically
 from doffsim.processes import spawn_context, worker_setup
 from doffsim.study import report
 from doffsim.study.config import UNIT_SECONDS, StudyConfig
@@ -46,12 +48,10 @@ def _read_config(path: Path, out: Path) -> dict:
     """The ``study`` object of an existing ``config.json``, or one line saying why not."""
     damaged = (f"; it no longer says which study {out} holds, so its units cannot be trusted: "
                "move the folder aside or choose another --out")
-    if not path.is_file():
-        raise InvalidValueError(f"{path} is not a regular file{damaged}")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise InvalidValueError(f"{path} cannot be read as JSON ({exc}){damaged}") from exc
+        data = read_json(path, str(path))
+    except InvalidValueError as exc:
+        raise InvalidValueError(f"{exc}{damaged}") from exc
     study = data.get("study") if isinstance(data, dict) else None
     if not isinstance(study, dict):
         raise InvalidValueError(f"{path} is not a study's config.json (no \"study\" object)"
@@ -199,7 +199,7 @@ def run_study(
     out = _check_out(out)
     names = [s.name for s in simulated_subjects(config.subjects, config.seed)]
     recordings = out / "recordings" if config.record else None
-    new_config = _check_config(out, config, resume)
+    _check_config(out, config, resume)  # before anything is written; again under the lock
     _check_outputs(out, config, video)
     try:
         (out / "units").mkdir(parents=True, exist_ok=True)
@@ -210,52 +210,74 @@ def run_study(
         probe.unlink()
     except OSError as exc:
         raise InvalidValueError(f"cannot write the study's results to {out}: {exc}") from exc
-    if new_config:
-        _write_config(out, config)
-    done = set(verify_units(out, config.tasks, names, notify))
-    videos = out / "videos" if video else None
-    todo = [(config, task, i, name, recordings, videos) for task in config.tasks
-            for i, name in enumerate(names) if (task, name) not in done]
-    # Longest first (stable: table order among equals).
-    todo.sort(key=lambda args: -UNIT_SECONDS.get(args[1], 0.0))
-    if jobs > max(1, len(todo)):
-        notify(f"jobs {jobs} capped at {max(1, len(todo))}: the number of units left to run")
-        jobs = max(1, len(todo))
-    total = len(config.tasks) * len(names)
-    bar = progress(total, total - len(todo)) if progress else None
-    failures = []
+    with _exclusive(out):
+        # Again under the lock: another run may have written here since.
+        new_config = _check_config(out, config, resume)
+        if new_config:
+            _write_config(out, config)
+        done = set(verify_units(out, config.tasks, names, notify))
+        videos = out / "videos" if video else None
+        todo = [(config, task, i, name, recordings, videos) for task in config.tasks
+                for i, name in enumerate(names) if (task, name) not in done]
+        # Longest first (stable: table order among equals).
+        todo.sort(key=lambda args: -UNIT_SECONDS.get(args[1], 0.0))
+        if jobs > max(1, len(todo)):
+            notify(f"jobs {jobs} capped at {max(1, len(todo))}: the number of units left to run")
+            jobs = max(1, len(todo))
+        total = len(config.tasks) * len(names)
+        bar = progress(total, total - len(todo)) if progress else None
+        failures = []
 
-    def finished(result) -> None:
-        task, name, rows = result
-        if isinstance(rows, str):
-            failures.append(f"{task} {name}: {rows}")
-        else:
-            write_unit(out, task, name, rows)
-            write_scores(out, config.tasks, names)
-        if bar is not None:
-            bar.update(1)
+        def finished(result) -> None:
+            task, name, rows = result
+            if isinstance(rows, str):
+                failures.append(f"{task} {name}: {rows}")
+            else:
+                write_unit(out, task, name, rows)
+                write_scores(out, config.tasks, names)
+            if bar is not None:
+                bar.update(1)
 
-    try:
-        if jobs == 1:
-            for args in todo:
-                finished(_work(args))
-        else:
-            with spawn_context().Pool(jobs, initializer=worker_setup) as pool:
-                for result in pool.imap_unordered(_work, todo):
-                    finished(result)
-    finally:
-        if bar is not None:
-            bar.close()
-    scores = write_scores(out, config.tasks, names)
-    stale = out / "failures.txt"
-    if failures:
-        write_text_atomically(stale, "\n".join(failures) + "\n", "failure list")
-    elif stale.is_file():
-        stale.unlink()  # from an earlier run whose failed units have now run
-    report.write_report(out, config)
-    if recordings is not None:
-        merge_recordings(recordings, out, config.tasks)
+        try:
+            if jobs == 1:
+                for args in todo:
+                    finished(_work(args))
+            else:
+                with spawn_context().Pool(jobs, initializer=worker_setup) as pool:
+                    for result in pool.imap_unordered(_work, todo):
+                        finished(result)
+        finally:
+            if bar is not None:
+                bar.close()
+        scores = write_scores(out, config.tasks, names)
+        stale = out / "failures.txt"
+        if failures:
+            write_text_atomically(stale, "\n".join(failures) + "\n", "failure list")
+        elif stale.is_file():
+            stale.unlink()  # from an earlier run whose failed units have now run
+        report.write_report(out, config)
+        if recordings is not None:
+            merge_recordings(recordings, out, config.tasks)
     return scores
+
+
+@contextlib.contextmanager
+def _exclusive(out: Path) -> Iterator[None]:
+    """Holds ``<out>/.lock`` for the run: a second run on the same folder is refused at once.
+
+    Raises:
+        InvalidValueError: If another run holds it.
+    """
+    with open(out / ".lock", "a") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise InvalidValueError(f"another doffsim run is writing {out}; wait for it, or "
+                                    "choose another --out") from None
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def _check_outputs(out: Path, config: StudyConfig, video: bool) -> None:

@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 from PIL import Image
 
-from doffsim.errors import DoffsimError, unknown_name
+from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.paths import check_output_path, write_atomically
 from doffsim.validation import require
 
@@ -126,6 +126,8 @@ def save_png(image: np.ndarray, path: str | Path) -> Path:
         DoffsimError: If the file cannot be written.
     """
     path = check_output_path(path, "picture")
+    if path.suffix.lower() != ".png":
+        raise InvalidValueError(f"the picture {str(path)!r} is written as PNG; name it *.png")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
