@@ -117,7 +117,7 @@ def _cmd_scene(args: argparse.Namespace) -> int:
     if args.view is not None and args.view not in VIEWS:
         raise unknown_name("view (--view)", args.view, VIEWS)
     if args.render is not None:
-        check_writable(args.render, "picture (--render)")
+        check_writable(args.render, "picture (--render)", makes_folder=True)
     if args.ppe is not None and args.ppe not in PPE_ITEMS:
         raise unknown_name("PPE item (--ppe)", args.ppe, PPE_ITEMS)
     model, handle = build_scene(

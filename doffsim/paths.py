@@ -103,16 +103,26 @@ def check_output_path(path: object, what: str = "output file") -> Path:
     return out
 
 
-def check_writable(path: object, what: str = "output file") -> Path:
-    """:func:`check_output_path`, and the nearest existing folder above ``path`` is writable.
+def check_writable(path: object, what: str = "output file", makes_folder: bool = False) -> Path:
+    """:func:`check_output_path`, and the folder that will hold ``path`` can be written.
 
     For a command to refuse an output before its work, not after it.
 
+    Args:
+        path: Where to write.
+        what: What is written, for messages.
+        makes_folder: The writer creates missing folders (a picture): the
+            nearest existing folder above ``path`` must be writable. Else
+            ``path``'s own folder must exist and be writable.
+
     Raises:
         InvalidValueError: As :func:`check_output_path`, or for a folder that
-            cannot be written.
+            is missing or cannot be written.
     """
     out = check_output_path(path, what)
+    if not makes_folder and not out.parent.is_dir():
+        raise InvalidValueError(f"cannot write the {what} {str(out)!r}: the folder "
+                                f"{str(out.parent)!r} does not exist")
     folder = out.parent
     while not folder.exists() and folder != folder.parent:
         folder = folder.parent

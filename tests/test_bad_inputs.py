@@ -135,6 +135,9 @@ CLI_CASES = [
     (["experiment", "--eps-d", "1e308"], "eps_d must be a number in (0, 2]"),
     (["experiment", "--eps-e", "16"], "eps_e must be a number in [0, 15]"),
     (["experiment", "--population", "1000000000000"], "[2, 4096]"),
+    (["demo", "goggles", "--out", "nofolder/demo.npz"], "'nofolder' does not exist"),
+    (["plan", "missing.npz", "--out", "nofolder/plan.npz"], "'nofolder' does not exist"),
+    (["replay", "missing.npz", "--rrd", "nofolder/x.rrd"], "'nofolder' does not exist"),
 ]
 
 
