@@ -185,7 +185,7 @@ def _subject(text: str, seed: int):
 def _cmd_demo(args: argparse.Namespace) -> int:
     if args.task not in PPE_ITEMS:
         raise unknown_name("PPE item", args.task, PPE_ITEMS)
-    _count("--seed", args.seed, 0)
+    _count("--seed", args.seed, 0, 2**63 - 1)
     check_writable(args.out, "demonstration file (--out)")
     subject = _subject(args.subject, args.seed)
     demo = generate_demonstration(args.task, subject)
@@ -337,7 +337,8 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_argument(
         "--stance",
         default="0.8,0,3.14159",
-        help="x,y,theta of the person in the robot base frame [m, m, rad]",
+        help="x,y,theta of the person in the robot base frame [m, m, rad]; a value that "
+        "starts with a minus needs the = form, --stance=-0.8,0,0",
     )
     scene.add_argument(
         "--ppe", default=None, help="PPE item worn: apron, faceshield, goggles, hood, coverall"

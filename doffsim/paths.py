@@ -75,7 +75,9 @@ def check_output_path(path: object, what: str = "output file") -> Path:
         raise InvalidValueError(
             f"the {what} path must be a str or os.PathLike; got {type(path).__name__}")
     text = os.fspath(path)
-    if not isinstance(text, str) or not text.strip():
+    if not isinstance(text, str):
+        raise InvalidValueError(f"the {what} path must be text (str); got {type(text).__name__}")
+    if not text.strip():
         raise InvalidValueError(f"the {what} path is empty; name a file, e.g. out/result")
     if any(ord(c) < 32 for c in text):  # NUL, newline...: no file name, or a two-line message
         raise InvalidValueError(f"the {what} path {text!r} holds a control character")
@@ -149,7 +151,7 @@ def read_json(path: str | os.PathLike[str], what: str) -> object:
         raise InvalidValueError(f"{what} is not a regular file")
     try:
         return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:  # RecursionError: absurd nesting
         raise InvalidValueError(f"{what} cannot be read as JSON ({exc})") from exc
 
 

@@ -24,14 +24,14 @@ import numpy as np
 from doffsim.context import RunContext, context_or_new
 from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
-from doffsim.evaluate import candidate_table, choose_plan, evaluated
+from doffsim.evaluate import PICKS, candidate_table, choose_plan, evaluated
 from doffsim.execute.execution import execute_plan
 from doffsim.ik.stance_grid import StanceGrid
 from doffsim.metrics.effort import DEFAULT_EPS_E
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D
 from doffsim.pipelines.support import build_support, solve_support, support_plan
 from doffsim.pipelines.transfer import build_transfer, solve_transfer, transfer_plan
-from doffsim.plan.plan import VARIANTS, Plan
+from doffsim.plan.plan import MAX_SEGMENT, VARIANTS, Plan
 from doffsim.process.processed import ProcessedSegment, process_demonstration
 from doffsim.processes import spawn_context, worker_setup
 from doffsim.validation import FrozenMap, real_scalar, require
@@ -112,6 +112,11 @@ SETTING_RANGES = {"population": (2, 4096), "iterations": (1, 1000), "knots": (1,
 #: Accepted ε_d [m] and ε_e [score]: a margin of up to 2 m about the face
 #: (more counts every frame), an effort level up to REBA's highest score, 15.
 MARGIN_RANGES = {"eps_d": (0.0, 2.0), "eps_e": (0.0, 15.0)}
+
+
+def _check_pick(pick: object) -> None:
+    if not isinstance(pick, str) or pick not in PICKS:
+        raise InvalidValueError(f"pick must be one of {', '.join(PICKS)}; got {pick!r}")
 
 
 def check_count(name: str, value: object, lo: int, hi: int, other: str = "") -> int:
@@ -272,6 +277,9 @@ def plan_segment(
         raise InvalidValueError(
             "plan_segment takes a ProcessedSegment (doffsim.process_demonstration(demo)[k]); "
             f"got {type(processed).__name__}")
+    require("settings", settings, PlannerSettings)
+    segment = check_count("segment", segment, 0, MAX_SEGMENT)
+    _check_pick(pick)
     context = context_or_new(context)
     candidates, executions, failures, setups, solutions = [], [], {}, {}, {}
     for variant, result in zip(settings.variants,
@@ -311,6 +319,7 @@ def plan_demonstration(
     """
     require("demo", demo, Demonstration, "Demonstration (see load_demonstration)")
     require("settings", settings, PlannerSettings)
+    _check_pick(pick)
     context = context_or_new(context)
     processed = process_demonstration(demo, context=context)
     if not processed:

@@ -51,8 +51,10 @@ class Stance(NamedTuple):
                 raise TypeError("not numbers")
             numbers = [float(v) for v in parts]
         except (TypeError, ValueError) as exc:
+            shown = (f"an array of shape {np.shape(value)}" if isinstance(value, np.ndarray)
+                     else repr(value))
             raise InvalidValueError(
-                f"stance {value!r} is not three numbers x,y,theta ([m], [m], [rad])"
+                f"stance {shown} is not three numbers x,y,theta ([m], [m], [rad])"
             ) from exc
         if len(numbers) != 3 or not all(math.isfinite(v) for v in numbers):
             raise InvalidValueError(

@@ -42,6 +42,8 @@ def real_array(name: str, value: object, expected: str) -> np.ndarray:
         value: Anything numpy can turn into an array.
         expected: What is accepted, e.g. ``"an array (n, 3) of points [m]"``.
     """
+    if isinstance(value, np.ma.MaskedArray):  # asarray would drop the mask, keep the values
+        raise InvalidValueError(f"{name} must be {expected}; got a masked array (fill it first)")
     try:
         arr = np.asarray(value)
     except ValueError:  # ragged nested sequences

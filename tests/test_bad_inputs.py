@@ -15,6 +15,7 @@ import pytest
 
 from doffsim import Anthropometry, DoffsimError, Stance, build_scene
 from doffsim.cli import main
+from doffsim.demo.csv_import import import_csv
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.io import load_demonstration, save_demonstration
 from doffsim.demo.subjects import subject_from_name
@@ -656,3 +657,85 @@ def test_every_public_function_says_what_it_takes(name, function, wrong):
                 if p.default is p.empty and p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
     with pytest.raises(DoffsimError):
         function(*[wrong] * max(1, len(required)))
+
+
+# Found by a second hostile sweep ----------------------------------------------------
+def _csv(tmp_path, text):
+    path = tmp_path / "frames.csv"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda tmp: import_csv(_csv(tmp, "time\n0\n1\n"), "goggles", "p50-female",
+                                (1.25, 0, math.pi), angle_unit=["rad"]), "angle_unit"),
+        (lambda tmp: import_csv(None, "goggles", "p50-female", (1.25, 0, math.pi)),
+         "path must be a str"),
+        (lambda tmp: import_csv(_fifo(tmp), "goggles", "p50-female", (1.25, 0, math.pi)),
+         "not a regular file"),
+        (lambda tmp: import_csv("/dev/zero", "goggles", "p50-female", (1.25, 0, math.pi)),
+         "not a regular file"),
+        (lambda tmp: import_csv(_csv(tmp, '"ti\nme",x\n0,1\n'), "goggles", "p50-female",
+                                (1.25, 0, math.pi)), r"'ti\\nme'"),
+        (lambda tmp: import_csv(_csv(tmp, "time,root_x\n0,0\n\u0661,0\n"), "goggles",
+                                "p50-female", (1.25, 0, math.pi)), "is not a finite number"),
+    ],
+    ids=["unit-list", "path-none", "fifo", "dev-zero", "newline-column", "arabic-digit"],
+)
+def test_bad_csv_imports(tmp_path, make, match):
+    with pytest.raises(DoffsimError, match=match):
+        make(tmp_path)
+
+
+def _fifo(tmp_path):
+    path = tmp_path / "fifo.csv"
+    os.mkfifo(path)
+    return path
+
+
+def test_processing_refuses_segments_of_another_demonstration(demo):
+    from doffsim.segment import segment_demonstration
+
+    segments = segment_demonstration(demo)
+    first = segments[0]
+    for bad, match in (
+        ([(1, 5)], "Segment"),
+        ("ab", "sequence of Segment"),
+        ((s for s in segments), "sequence of Segment"),
+        ([first._replace(start_index=float(first.start_index))], "integer indices"),
+        ([first, first], "more than once"),
+        ([first._replace(start_time=99.0)], "another demonstration's segment"),
+        ([first._replace(part="visor")], "visor"),
+        ([first._replace(graspers=("robot/middle",))], "robot/middle"),
+        ([first._replace(sites=("nose",))], "nose"),
+    ):
+        with pytest.raises(DoffsimError, match=match):
+            process_demonstration(demo, segments=bad)
+
+
+def test_planning_refuses_a_bad_segment_index_settings_or_pick(demo):
+    processed = process_demonstration(demo)[0]
+    for args, kwargs, match in (
+        ((processed, 0, {"population": 2}), {}, "settings must be a PlannerSettings"),
+        ((processed, -1), {}, "segment must be an integer"),
+        ((processed, "a"), {}, "segment must be an integer"),
+        ((processed, 0), {"pick": "worst"}, "pick must be one of best, ask"),
+    ):
+        with pytest.raises(DoffsimError, match=match):
+            plan_segment(*args, **kwargs)
+    with pytest.raises(DoffsimError, match="pick must be one of"):
+        plan_demonstration(demo, pick="worst")
+    for segment in ("a", None, math.inf, 1e300, -1):
+        with pytest.raises(DoffsimError, match="segment must be an index"):
+            _plan(segment=segment)
+
+
+def test_a_huge_stance_grid_or_a_masked_array_is_refused():
+    with pytest.raises(DoffsimError, match="at most 100000"):
+        StanceGrid(np.linspace(0.5, 2, 1000), np.linspace(-1, 1, 1000), np.linspace(0, 6, 1000))
+    with pytest.raises(DoffsimError, match="masked array"):
+        _plan(times=np.ma.masked_array(np.arange(3) * 0.02, mask=[True, False, False]))
+    with pytest.raises(DoffsimError, match=r"array of shape \(3, 1\)"):
+        Stance.parse(np.array([[0.9], [0.0], [3.14]]))

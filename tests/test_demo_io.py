@@ -755,7 +755,7 @@ def test_import_csv_radians_and_metres(tmp_path):
 
 
 CSV_ERRORS = [
-    ({"header": "t,lumbar_flexion", "rows": ["0,1", "1,2"]}, "no 'time' column.*t, lumbar_flexion"),
+    ({"header": "t,lumbar_flexion", "rows": ["0,1", "1,2"]}, "no 'time' column.*'t', 'lumb"),
     (
         {"header": "time,lumbar_flexion", "rows": ["0,1", "0.1,abc"]},
         "row 4, column 'lumbar_flexion': 'abc' is not a finite",

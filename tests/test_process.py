@@ -583,4 +583,4 @@ def test_bad_segments_are_rejected(context, goggles_demo):
     with pytest.raises(InvalidValueError, match="within"):
         process_segment(demo, Segment(0, 400, 0.0, 1.0, "goggles", (), ()), context)
     with pytest.raises(KeyError, match="PPE part"):
-        process_segment(demo, Segment(0, 4, 0.0, 1.0, "visor", (), ()), context)
+        process_segment(demo, Segment(0, 4, 0.0, demo.times[4], "visor", (), ()), context)

@@ -249,7 +249,12 @@ def _fifo(out):
     os.mkfifo(_unit(out))
 
 
+def _recording_deleted(out):
+    (out / "recordings" / "goggles__s01__unassisted.rrd").unlink()
+
+
 DAMAGE = {
+    "recording-deleted": _recording_deleted,
     "another-subjects-rows": _other_subject,
     "another-items-rows": _other_item,
     "schema-1-no-rows": lambda out: _unit(out).write_text('{"schema": 1, "rows": []}'),
@@ -271,6 +276,14 @@ DAMAGE = {
     "a-folder": _folder,
     "a-fifo": _fifo,
     "deleted": lambda out: _unit(out).unlink(),
+    "nested-100000-deep": lambda out: _unit(out).write_text("[" * 100_000 + "]" * 100_000),
+    "negative-lambda": lambda out: _write_rows(_unit(out), [
+        {**r, "lambda": -0.5} if r["condition"] == "unassisted" else r
+        for r in _record_rows(_unit(out))]),
+    "stance-1e9": lambda out: _write_rows(_unit(out), [
+        {**r, "stance_x": 1e9} if r["condition"] == "unassisted" else r
+        for r in _record_rows(_unit(out))]),
+    "symlink-to-dev-zero": lambda out: (_unit(out).unlink(), _unit(out).symlink_to("/dev/zero")),
 }
 
 
@@ -299,7 +312,7 @@ def test_resume_recomputes_a_damaged_unit_to_the_same_scores(study, tmp_path, mo
     run_study(CONFIG, out, jobs=1, resume=True, notify=said.append)
     assert ran == [("goggles", "s01")]  # that unit only, once
     assert (out / "scores.csv").read_bytes() == (study / "scores.csv").read_bytes()
-    if damage != "deleted":  # reported by path, and kept
+    if damage not in ("deleted", "recording-deleted"):  # reported by path, and kept
         assert len(said) == 1 and str(_unit(out)) in said[0], said
         assert (out / "units" / "goggles__s01.json.damaged").exists()
 
@@ -393,3 +406,45 @@ def test_a_second_run_on_the_same_folder_is_refused(study, tmp_path):
         fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
         with pytest.raises(InvalidValueError, match="another doffsim run is writing"):
             run_study(CONFIG, out, resume=True)
+
+
+@pytest.mark.parametrize(
+    ("damage", "match"),
+    [
+        (lambda out: (out / "config.json").write_text("[" * 100_000 + "]" * 100_000),
+         "cannot be read as JSON"),
+        (lambda out: ((out / ".lock").unlink(), (out / ".lock").mkdir()),
+         r"\.lock is not a regular file"),
+        (lambda out: ((out / ".lock").unlink(), os.mkfifo(out / ".lock")),
+         r"\.lock is not a regular file"),
+    ],
+    ids=["config-nested", "lock-folder", "lock-fifo"],
+)
+def test_resume_refuses_odd_folders_in_one_line(study, tmp_path, damage, match):
+    out = tmp_path / "odd"
+    shutil.copytree(study, out)
+    damage(out)
+    with pytest.raises(InvalidValueError, match=match) as info:
+        run_study(CONFIG, out, jobs=1, resume=True)
+    assert "\n" not in str(info.value)
+
+
+def test_only_the_studys_recordings_are_merged(study, tmp_path, monkeypatch):
+    out = tmp_path / "stray-recording"
+    shutil.copytree(study, out)
+    (out / "recordings" / "goggles__s77__unassisted.rrd").write_bytes(b"junk")
+    _replaying_units(study, monkeypatch)
+    monkeypatch.undo()  # the real merge this time
+    said = []
+    # Merging the junk would fail (rerun rejects it); it is not a unit of the study.
+    run_study(CONFIG, out, jobs=1, resume=True, notify=said.append)
+    assert (out / "goggles.rrd").stat().st_size > 1000
+
+
+def test_resuming_a_new_folder_says_so(tmp_path, monkeypatch):
+    monkeypatch.setattr(study_run, "_work", lambda args: (args[1], args[3], "not run"))
+    monkeypatch.setattr(study_run.report, "write_report", lambda *a: None)
+    said = []
+    run_study(StudyConfig(subjects=1, tasks=("goggles",), record=False), tmp_path / "new",
+              resume=True, notify=said.append)
+    assert any("holds no study yet" in s for s in said)

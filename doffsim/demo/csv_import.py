@@ -50,6 +50,7 @@ from doffsim.demo.subjects import subject_from_name
 from doffsim.demo.types import Demonstration, Subject
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.human.names import JOINTS
+from doffsim.npzio import check_path
 from doffsim.scene.grasp import GraspEvent
 from doffsim.stance import Stance
 
@@ -57,6 +58,8 @@ from doffsim.stance import Stance
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 #: Factor from each accepted length unit to metres.
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
+#: Largest CSV file read [bytes]: 200 MB, hours of 100 Hz motion capture.
+MAX_CSV_BYTES = 200_000_000
 #: Pose columns of a part, ``<part>.<suffix>``: position then quaternion (w, x, y, z).
 POSE_SUFFIXES = ("x", "y", "z", "qw", "qx", "qy", "qz")
 #: Largest accepted ``| ‖q‖ − 1 |`` of a recorded quaternion: exporters that
@@ -108,17 +111,19 @@ def import_csv(
             unit norm, unsorted times, bad grasp events, or anything the
             :class:`~doffsim.demo.types.Demonstration` rejects.
     """
-    if angle_unit not in ANGLE_UNITS:
+    if not isinstance(angle_unit, str) or angle_unit not in ANGLE_UNITS:
         raise InvalidValueError(
             f"angle_unit {angle_unit!r} is not valid. Valid: {', '.join(ANGLE_UNITS)}"
         )
-    if length_unit not in LENGTH_UNITS:
+    if not isinstance(length_unit, str) or length_unit not in LENGTH_UNITS:
         raise InvalidValueError(
             f"length_unit {length_unit!r} is not valid. Valid: {', '.join(LENGTH_UNITS)}"
         )
     if isinstance(subject, str):
         subject = subject_from_name(subject)
-    path = Path(path)
+    path = check_path(path)
+    if events_path is not None:
+        events_path = check_path(events_path)
     where = f"CSV file {path}"
     header, rows = _read_csv(path)
     joints, parts = _columns(where, header)
@@ -178,6 +183,15 @@ def _read_csv(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """The header and the data rows (with their 1-based line numbers) of a CSV file."""
     where = f"CSV file {path}"
     try:
+        regular = path.is_file()
+    except OSError as exc:  # a name too long
+        raise InvalidValueError(f"cannot read {where}: {exc}") from exc
+    if not regular:  # a FIFO would block, a device never end
+        raise InvalidValueError(f"cannot read {where}: it does not exist or is not a regular file")
+    if path.stat().st_size > MAX_CSV_BYTES:
+        raise InvalidValueError(f"{where} holds {path.stat().st_size} bytes; at most "
+                                f"{MAX_CSV_BYTES} are read (hours of motion capture)")
+    try:
         with open(path, newline="", encoding="utf-8-sig") as f:
             lines = list(enumerate(csv.reader(f), start=1))
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
@@ -207,7 +221,7 @@ def _columns(where: str, header: list[str]) -> tuple[tuple[str, ...], tuple[str,
         seen.add(name)
     if "time" not in seen:
         raise InvalidValueError(
-            f"{where} has no 'time' column [s]; its columns are {', '.join(header)}"
+            f"{where} has no 'time' column [s]; its columns are {', '.join(map(repr, header))}"
         )
     parts: dict[str, set[str]] = {}
     unknown = []
@@ -241,8 +255,8 @@ def _numbers(where: str, header: list[str], rows: list[tuple[int, list[str]]]) -
     out = np.empty((len(rows), len(header)))
     for i, (n, row) in enumerate(rows):
         for j, cell in enumerate(row):
-            try:
-                value = float(cell)
+            try:  # ASCII only: float() also reads other scripts' digits
+                value = float(cell) if cell.isascii() else math.nan
             except ValueError:
                 value = math.nan
             if not math.isfinite(value):
@@ -277,14 +291,14 @@ def _read_events(path: Path) -> tuple[GraspEvent, ...]:
     if sorted(header) != sorted(EVENT_COLUMNS):
         raise InvalidValueError(
             f"{where}: grasp event columns must be {', '.join(EVENT_COLUMNS)}; got "
-            f"{', '.join(header)}"
+            f"{', '.join(map(repr, header))}"
         )
     column = {name: header.index(name) for name in EVENT_COLUMNS}
     events = []
     for n, row in rows:
         cell = row[column["time"]]
         try:
-            time = float(cell)
+            time = float(cell) if cell.isascii() else math.nan
         except ValueError:
             time = math.nan
         if not math.isfinite(time):

@@ -41,6 +41,11 @@ def _axis(name: str, values: object) -> np.ndarray:
     return a
 
 
+#: Most stances a grid may hold: each is a stance search's IK problem, so a
+#: grid beyond it is a mistake of a step size, not a search.
+MAX_GRID_STANCES = 100_000
+
+
 @dataclass(frozen=True)
 class StanceGrid:
     """A grid of stances (x, y, θ) of the person in the robot base frame.
@@ -75,6 +80,11 @@ class StanceGrid:
             raise InvalidValueError(
                 f"the stance grid is empty ({xs.size} x, {ys.size} y, {thetas.size} θ values)"
             )
+        if xs.size * ys.size * thetas.size > MAX_GRID_STANCES:
+            raise InvalidValueError(
+                f"the stance grid has {xs.size} x {ys.size} x {thetas.size} = "
+                f"{xs.size * ys.size * thetas.size} stances; at most {MAX_GRID_STANCES} are "
+                "searched (the planner's default has 225)")
         subject = self.subject if self.subject is not None else _default_subject()
         kept, cells = [], []
         for i, x in enumerate(xs):

@@ -38,6 +38,8 @@ from doffsim.validation import (
 VARIANTS = ("transfer", "support")
 #: Robot joint columns of :attr:`Plan.robot_qpos`: both arms, left then right.
 ROBOT_JOINTS = robot_names.arm_joints("left") + robot_names.arm_joints("right")
+#: Largest segment index of a plan (a doffing has a handful of phases).
+MAX_SEGMENT = 10_000
 #: Each robot column's (lower, upper) limit [rad].
 ROBOT_JOINT_LIMITS = {joint: robot_names.JOINT_RANGES[joint.split("_", 1)[1]]
                       for joint in ROBOT_JOINTS}
@@ -117,8 +119,12 @@ class Plan:
             if tool not in robot_names.TOOLS:
                 raise unknown_name("tool", tool, robot_names.TOOLS)
         object.__setattr__(self, "tools", FrozenMap(dict(self.tools)))
-        if isinstance(self.segment, bool) or int(self.segment) != self.segment or self.segment < 0:
-            raise InvalidValueError(f"segment must be an index >= 0; got {self.segment!r}")
+        segment = self.segment
+        if (isinstance(segment, (bool, np.bool_)) or not isinstance(segment, (int, np.integer))
+                or not 0 <= segment <= MAX_SEGMENT):
+            raise InvalidValueError(
+                f"segment must be an index in [0, {MAX_SEGMENT}]; got {segment!r}")
+        object.__setattr__(self, "segment", int(self.segment))
         object.__setattr__(self, "segment", int(self.segment))
         times = frozen64(real_array("times", self.times, "an array (n,) of times [s]"))
         if times.ndim != 1 or times.size < 2:

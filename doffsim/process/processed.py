@@ -44,6 +44,8 @@ from doffsim.process.target_body import (
     compute_body_poses,
 )
 from doffsim.scene.build import Scene
+from doffsim.scene.grasp import GRASPERS
+from doffsim.scene.tasks import ITEM_GRASP_SITES
 from doffsim.segment import MIN_DURATION, Segment, segment_demonstration
 from doffsim.stance import Stance
 from doffsim.validation import FrozenMap, frozen, real_array, real_scalar, require
@@ -307,11 +309,32 @@ def _person_ties(demo: Demonstration, context: RunContext) -> frozenset[str] | N
 
 
 def _check_segment(demo: Demonstration, segment: Segment) -> None:
-    if not 0 <= segment.start_index <= segment.end_index < demo.n_frames:
+    """Refuses a segment that is not one of this demonstration's phases."""
+    require("segment", segment, Segment, "Segment (from segment_demonstration)")
+    start, end = segment.start_index, segment.end_index
+    for value in (start, end):
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            raise InvalidValueError(f"segment frames must be integer indices; got {value!r}")
+    if not 0 <= start <= end < demo.n_frames:
         raise InvalidValueError(
-            f"segment frames {segment.start_index}..{segment.end_index} must lie within the "
-            f"demonstration's {demo.n_frames} frames"
+            f"segment frames {start}..{end} must lie within the demonstration's "
+            f"{demo.n_frames} frames"
         )
+    times = (float(demo.times[start]), float(demo.times[end]))
+    if (segment.start_time, segment.end_time) != times:
+        raise InvalidValueError(
+            f"segment times {segment.start_time!r}..{segment.end_time!r} s are not its frames' "
+            f"{times[0]!r}..{times[1]!r} s: is it another demonstration's segment?")
+    if segment.part not in demo.part_names:
+        raise unknown_name("PPE part (of the segment; the demonstration's parts)", segment.part,
+                           demo.part_names)
+    for grasper in segment.graspers:
+        if grasper not in GRASPERS:
+            raise unknown_name("segment grasper", grasper, GRASPERS)
+    for site in segment.sites:
+        if site not in ITEM_GRASP_SITES[demo.task]:
+            raise unknown_name(f"segment site (a grasp site of the {demo.task})", site,
+                               ITEM_GRASP_SITES[demo.task])
 
 
 def _demo_qpos(demo: Demonstration) -> np.ndarray:
@@ -415,10 +438,15 @@ def process_demonstration(
     _check_thresholds(eps_a, eps_v, min_step, margin)
     if segments is None:
         segments = segment_demonstration(demo, min_duration)
+    if isinstance(segments, (str, bytes)) or not isinstance(segments, Sequence):
+        raise InvalidValueError(f"segments must be None or a sequence of Segment; got "
+                                f"{type(segments).__name__}")
     if not segments:
         return ()
     for segment in segments:
         _check_segment(demo, segment)
+    if len(set(segments)) != len(segments):
+        raise InvalidValueError("segments holds one segment more than once")
     scene = _scene(demo, context)
     poses = compute_body_poses(*scene, demo.joint_names, _demo_qpos(demo))
     rest = BodyPoses(poses.names, poses.poses[:1])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -96,11 +97,23 @@ def write_video(path: Path, demo: Demonstration, variant: str, execution: Execut
         print(f"doffsim: no video for {demo.task}: {exc}", file=sys.stderr)
 
 
-def merge_recordings(recordings: Path, out: Path, tasks: Sequence[str]) -> list[Path]:
-    """One ``<item>.rrd`` per item holding every subject and condition as its own recording."""
+def merge_recordings(recordings: Path, out: Path, tasks: Sequence[str],
+                     subjects: Sequence[str] | None = None) -> list[Path]:
+    """One ``<item>.rrd`` per item holding every subject and condition as its own recording.
+
+    Args:
+        recordings: The folder of the units' recordings (``<item>__<subject>__<condition>.rrd``).
+        out: Where the merged ``<item>.rrd`` go.
+        tasks: The items.
+        subjects: Merge only these subjects' recordings (None: every one there).
+
+    Raises:
+        DoffsimError: If rerun cannot merge them (one line, rerun's message shortened).
+    """
     merged = []
     for task in tasks:
-        parts = sorted(recordings.glob(f"{task}__*.rrd"))
+        parts = sorted(p for p in recordings.glob(f"{task}__*.rrd")
+                       if subjects is None or p.name.split("__")[1] in subjects)
         if not parts:
             continue
 
@@ -109,8 +122,10 @@ def merge_recordings(recordings: Path, out: Path, tasks: Sequence[str]) -> list[
                 done = subprocess.run([sys.executable, "-m", "rerun", "rrd", "merge",
                                        *map(str, parts)], stdout=f, stderr=subprocess.PIPE)
             if done.returncode != 0:
-                raise DoffsimError(f"merging the {task} recordings failed: "
-                                   f"{done.stderr.decode(errors='replace')[-500:]}")
+                said = re.sub(r"\x1b\[[0-9;]*m", "", done.stderr.decode(errors="replace"))
+                said = " | ".join(line.strip() for line in said.splitlines() if line.strip())
+                raise DoffsimError(f"merging the {task} recordings failed (rerun rrd merge: "
+                                   f"{said[-300:]})")
 
         merged.append(write_atomically(out / f"{task}.rrd", merge, "recording", suffix=False))
     return merged

@@ -27,7 +27,7 @@ from doffsim.errors import InvalidValueError
 from doffsim.evaluate import choose
 from doffsim.paths import read_json, write_text_atomically
 from doffsim.plan.scores import Scores
-from doffsim.stance import Stance
+from doffsim.stance import MAX_STANCE_DISTANCE, MAX_STANCE_YAW, Stance
 
 #: Conditions of the study, one row each per subject and item.
 CONDITIONS = ("unassisted", "assisted_transfer", "assisted_support", "assisted")
@@ -110,6 +110,8 @@ class StudyRow:
             if value is not None and (isinstance(value, (bool, np.bool_))
                                       or not isinstance(value, numbers.Real)):
                 raise InvalidValueError(f"{name} must be a number or None; got {value!r}")
+            if value is not None and value < 0:  # each is a sum of non-negative terms
+                raise InvalidValueError(f"{name} must be >= 0 or None; got {value!r}")
             object.__setattr__(self, name, _kept(value))
         for name in _FLAG_COLUMNS:
             value = getattr(self, name)
@@ -119,6 +121,11 @@ class StudyRow:
                 object.__setattr__(self, name, bool(value))
         if self.stance is not None:
             stance = Stance.parse(self.stance)
+            if (math.hypot(stance.x, stance.y) > MAX_STANCE_DISTANCE
+                    or abs(stance.theta) > MAX_STANCE_YAW):
+                raise InvalidValueError(f"stance {tuple(stance)} is not a stance of the study "
+                                        f"(within {MAX_STANCE_DISTANCE} m of the robot, |theta| "
+                                        f"<= {MAX_STANCE_YAW:.4f} rad)")
             object.__setattr__(self, "stance", Stance(*(_kept(v) for v in stance)))
 
     @classmethod

@@ -59,7 +59,14 @@ def _read_config(path: Path, out: Path) -> dict:
     return study
 
 
-def _check_config(out: Path, config: StudyConfig, resume: bool) -> bool:
+def _read_versions(path: Path) -> dict | None:
+    data = read_json(path, str(path))
+    versions = data.get("versions") if isinstance(data, dict) else None
+    return versions if isinstance(versions, dict) else None
+
+
+def _check_config(out: Path, config: StudyConfig, resume: bool,
+                  notify: Callable[[str], None] | None = None) -> bool:
     """Checks ``out`` against the study (reading only); True if ``config.json`` must be written.
 
     Raises:
@@ -72,9 +79,16 @@ def _check_config(out: Path, config: StudyConfig, resume: bool) -> bool:
         if units:
             raise InvalidValueError(f"{out} holds unit files but no config.json, so nothing says "
                                     "which study they belong to; choose another --out")
+        if resume and notify is not None:
+            notify(f"--resume: {out} holds no study yet; starting a new one there")
         return True
     previous = _read_config(path, out)
     current = config.as_json()
+    if resume and notify is not None:
+        written = (_read_versions(path) or {}).get("doffsim")
+        if written not in (None, _versions()["doffsim"]):
+            notify(f"{path} was written by doffsim {written}; this is doffsim "
+                   f"{_versions()['doffsim']}: the resumed units may differ from the earlier ones")
     if previous != current:
         if resume:
             differ = ", ".join(f"{key} {previous.get(key)!r} there, {current.get(key)!r} here"
@@ -108,8 +122,18 @@ def _set_aside(path: Path) -> Path:
     return target
 
 
+def _unit_recordings(recordings: Path | None, rows: Sequence[StudyRow]) -> list[Path]:
+    """The recordings a finished unit wrote: unassisted, and each executed variant."""
+    if recordings is None:
+        return []
+    unassisted, *variants = rows[:3]
+    names = ["unassisted"] + [r.variant for r in variants if r.hands_to_face is not None]
+    return [recordings / f"{unassisted.task}__{unassisted.subject}__{n}.rrd" for n in names]
+
+
 def verify_units(out: Path, tasks: Sequence[str], subjects: Sequence[str],
-                 notify: Callable[[str], None]) -> list[tuple[str, str]]:
+                 notify: Callable[[str], None],
+                 recordings: Path | None = None) -> list[tuple[str, str]]:
     """The units of ``out`` whose files hold their rows; every other unit file is set aside.
 
     Each unit file is parsed and checked (:func:`doffsim.study.rows.read_unit`
@@ -118,6 +142,8 @@ def verify_units(out: Path, tasks: Sequence[str], subjects: Sequence[str],
     reason through ``notify`` and renamed to ``<name>.damaged`` (kept, not
     read again), so its unit is computed again. Unit files of items or
     subjects outside the study are reported and left alone (no table reads them).
+    With ``recordings``, a unit whose recordings (its unassisted one and one
+    per executed variant) are missing or empty is reported and computed again.
 
     Returns:
         The finished (item, subject) pairs.
@@ -129,13 +155,19 @@ def verify_units(out: Path, tasks: Sequence[str], subjects: Sequence[str],
             if not (path.exists() or path.is_symlink()):
                 continue
             try:
-                read_unit(path, task, subject)
+                rows = read_unit(path, task, subject)
             except InvalidValueError as exc:
                 try:
                     kept = _set_aside(path)
                 except OSError as move:
                     raise InvalidValueError(f"{exc}; it cannot be set aside ({move})") from exc
                 notify(f"{exc}: computing {task} {subject} again ({path.name} kept as {kept.name})")
+                continue
+            missing = [p.name for p in _unit_recordings(recordings, rows)
+                       if not (p.is_file() and p.stat().st_size > 0)]
+            if missing:
+                notify(f"{path}: its recording {missing[0]} is missing or empty: computing "
+                       f"{task} {subject} again")
             else:
                 done.append((task, subject))
     expected = {unit_path(out, t, s).name for t in tasks for s in subjects}
@@ -205,17 +237,19 @@ def run_study(
         (out / "units").mkdir(parents=True, exist_ok=True)
         if recordings is not None:
             recordings.mkdir(exist_ok=True)
-        probe = out / f".write-test.{secrets.token_hex(4)}"
-        probe.write_text("")
-        probe.unlink()
+        for folder in (out, out / "units", recordings):
+            if folder is not None:
+                probe = folder / f".write-test.{secrets.token_hex(4)}"
+                probe.write_text("")
+                probe.unlink()
     except OSError as exc:
         raise InvalidValueError(f"cannot write the study's results to {out}: {exc}") from exc
     with _exclusive(out):
         # Again under the lock: another run may have written here since.
-        new_config = _check_config(out, config, resume)
+        new_config = _check_config(out, config, resume, notify)
         if new_config:
             _write_config(out, config)
-        done = set(verify_units(out, config.tasks, names, notify))
+        done = set(verify_units(out, config.tasks, names, notify, recordings))
         videos = out / "videos" if video else None
         todo = [(config, task, i, name, recordings, videos) for task in config.tasks
                 for i, name in enumerate(names) if (task, name) not in done]
@@ -257,7 +291,7 @@ def run_study(
             stale.unlink()  # from an earlier run whose failed units have now run
         report.write_report(out, config)
         if recordings is not None:
-            merge_recordings(recordings, out, config.tasks)
+            merge_recordings(recordings, out, config.tasks, names)
     return scores
 
 
@@ -268,7 +302,11 @@ def _exclusive(out: Path) -> Iterator[None]:
     Raises:
         InvalidValueError: If another run holds it.
     """
-    with open(out / ".lock", "a") as handle:
+    lock = out / ".lock"
+    if (lock.exists() or lock.is_symlink()) and not lock.is_file():  # a FIFO would block
+        raise InvalidValueError(f"{lock} is not a regular file; remove it (it marks a run in "
+                                "progress)")
+    with open(lock, "a") as handle:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
