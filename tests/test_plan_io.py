@@ -259,7 +259,7 @@ HEADER_CASES = [
     ("tools.left", "hammer", "tool 'hammer' does not exist. Available: gripper, suction"),
     ("tools.left", 1, "'tools.left' must be a string"),
     ("tools", ["gripper"], "'tools' must be an object"),
-    ("segment", -1, "segment must be an index >= 0; got -1"),
+    ("segment", -1, r"segment must be an index in \[0, 10000\]; got -1"),
     ("segment", 1.5, "'segment' must be an integer; got 1.5"),
     ("segment", True, "'segment' must be an integer; got True"),
     ("joint_names.0", "root_y", "'joint_names' lists the columns of 'human_qpos'"),
