@@ -45,7 +45,6 @@ from doffsim.scene.build import build_scene
 from doffsim.scene.names import BIN_PREFIX, HUMAN_PREFIX, PPE_PREFIX
 from doffsim.scene.simulate import step_checked
 from doffsim.segment import segment_demonstration
-from doffsim.stance import Stance
 from doffsim.study import StudyConfig, read_scores, run_study
 from doffsim.study.report import summary_lines
 from doffsim.viz.plots import plot_cost_history, plot_stance_grid
@@ -122,7 +121,7 @@ def _cmd_scene(args: argparse.Namespace) -> int:
         raise unknown_name("PPE item (--ppe)", args.ppe, PPE_ITEMS)
     model, handle = build_scene(
         args.subject,
-        Stance.parse(args.stance),
+        args.stance,
         ppe=args.ppe,
         tools=_tools(args.tools) if args.tools is not None else None,
         robot_meshes=args.meshes,

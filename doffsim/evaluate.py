@@ -206,6 +206,12 @@ def choose(candidates: Sequence[C], rank: Callable[[C], object]) -> int:
     raise AssertionError("unreachable: the last tier keeps every candidate")
 
 
+def check_pick(pick: object) -> None:
+    """Raises unless ``pick`` is one of :data:`PICKS`."""
+    if not isinstance(pick, str) or pick not in PICKS:
+        raise InvalidValueError(f"pick must be one of {', '.join(PICKS)}; got {pick!r}")
+
+
 def choose_plan(
     plans: Sequence[Plan],
     pick: str = "best",
@@ -224,8 +230,7 @@ def choose_plan(
         raise InvalidValueError(f"plans must be a sequence of Plan; got {type(plans).__name__}")
     if not plans:
         raise InvalidValueError("there are no candidate plans to choose from")
-    if not isinstance(pick, str) or pick not in PICKS:
-        raise InvalidValueError(f"pick must be one of {', '.join(PICKS)}; got {pick!r}")
+    check_pick(pick)
     if pick == "ask":
         show(candidate_table(plans))
         try:

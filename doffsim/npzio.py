@@ -35,7 +35,7 @@ import numpy as np
 
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.human.anthropometry import Anthropometry
-from doffsim.paths import check_output_path
+from doffsim.paths import check_output_path, check_path_text, is_regular_file
 
 if TYPE_CHECKING:
     from doffsim.demo.types import Subject
@@ -61,16 +61,9 @@ def check_path(path: object) -> Path:
     """``path`` as a :class:`~pathlib.Path`.
 
     Raises:
-        InvalidValueError: If it is not a ``str`` or ``os.PathLike``, or is empty.
+        InvalidValueError: As :func:`doffsim.paths.check_path_text`.
     """
-    if not isinstance(path, (str, os.PathLike)):
-        raise InvalidValueError(f"path must be a str or os.PathLike; got {type(path).__name__}")
-    text = str(os.fspath(path))
-    if not text.strip():
-        raise InvalidValueError("the file path is empty; name a file, e.g. out/result.npz")
-    if any(ord(c) < 32 for c in text):
-        raise InvalidValueError(f"the file path {text!r} holds a control character")
-    return Path(path)
+    return Path(check_path_text(path))
 
 
 def file_label(kind: str, path: Path) -> str:
@@ -152,11 +145,7 @@ def read_entries(kind: str, path: Path) -> dict[str, np.ndarray]:
             objects, not a ``.npy`` member).
     """
     where = file_label(kind, path)
-    try:
-        regular = path.is_file()
-    except (OSError, ValueError) as exc:  # a name too long, a NUL byte
-        raise InvalidValueError(f"{where} cannot be read: {exc}") from exc
-    if not regular:
+    if not is_regular_file(path, where):
         raise InvalidValueError(f"{where} does not exist or is not a file")
     try:
         loaded = np.load(path, allow_pickle=False)

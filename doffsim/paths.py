@@ -52,6 +52,39 @@ def cache_dir() -> Path:
     return path
 
 
+def check_path_text(path: object, what: str = "file") -> str:
+    """``path``'s text: a ``str`` or ``os.PathLike`` naming something, on one line.
+
+    Raises:
+        InvalidValueError: For another type, a bytes path, an empty one or a
+            control character (NUL has no file, a newline splits a message).
+    """
+    if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
+        raise InvalidValueError(
+            f"the {what} path must be a str or os.PathLike; got {type(path).__name__}")
+    text = os.fspath(path)
+    if not isinstance(text, str):
+        raise InvalidValueError(f"the {what} path must be text (str); got {type(text).__name__}")
+    if not text.strip():
+        raise InvalidValueError(f"the {what} path is empty; name a file, e.g. out/result")
+    if any(ord(c) < 32 for c in text):
+        raise InvalidValueError(f"the {what} path {text!r} holds a control character")
+    return text
+
+
+def is_regular_file(path: Path, where: str) -> bool:
+    """Whether ``path`` is a regular file to read (a FIFO would block, a device never end).
+
+    Raises:
+        InvalidValueError: ``"<where> cannot be read: ..."`` for a path the OS
+            refuses to look at (a name too long, a NUL byte).
+    """
+    try:
+        return Path(path).is_file()
+    except (OSError, ValueError) as exc:
+        raise InvalidValueError(f"{where} cannot be read: {exc}") from exc
+
+
 def check_output_path(path: object, what: str = "output file") -> Path:
     """``path`` as a :class:`~pathlib.Path` that a doffsim writer may replace.
 
@@ -71,16 +104,7 @@ def check_output_path(path: object, what: str = "output file") -> Path:
             separator, an existing folder), names an existing device, FIFO
             or socket, or sits in something that is not a folder.
     """
-    if isinstance(path, bytes) or not isinstance(path, (str, os.PathLike)):
-        raise InvalidValueError(
-            f"the {what} path must be a str or os.PathLike; got {type(path).__name__}")
-    text = os.fspath(path)
-    if not isinstance(text, str):
-        raise InvalidValueError(f"the {what} path must be text (str); got {type(text).__name__}")
-    if not text.strip():
-        raise InvalidValueError(f"the {what} path is empty; name a file, e.g. out/result")
-    if any(ord(c) < 32 for c in text):  # NUL, newline...: no file name, or a two-line message
-        raise InvalidValueError(f"the {what} path {text!r} holds a control character")
+    text = check_path_text(path, what)
     if text.endswith(("/", os.sep)) or Path(text).name in ("", ".", ".."):
         raise InvalidValueError(f"the {what} path {text!r} names a folder, not a file")
     out = Path(text)
@@ -146,8 +170,7 @@ def read_json(path: str | os.PathLike[str], what: str) -> object:
             would block the read), a file that cannot be read, or text that
             is not JSON.
     """
-    path = Path(path)
-    if not path.is_file():
+    if not is_regular_file(path, what):
         raise InvalidValueError(f"{what} is not a regular file")
     try:
         return json.loads(path.read_text(encoding="utf-8"))

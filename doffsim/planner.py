@@ -24,7 +24,7 @@ import numpy as np
 from doffsim.context import RunContext, context_or_new
 from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
-from doffsim.evaluate import PICKS, candidate_table, choose_plan, evaluated
+from doffsim.evaluate import candidate_table, check_pick, choose_plan, evaluated
 from doffsim.execute.execution import execute_plan
 from doffsim.ik.stance_grid import StanceGrid
 from doffsim.metrics.effort import DEFAULT_EPS_E
@@ -34,7 +34,7 @@ from doffsim.pipelines.transfer import build_transfer, solve_transfer, transfer_
 from doffsim.plan.plan import MAX_SEGMENT, VARIANTS, Plan
 from doffsim.process.processed import ProcessedSegment, process_demonstration
 from doffsim.processes import spawn_context, worker_setup
-from doffsim.validation import FrozenMap, real_scalar, require
+from doffsim.validation import FrozenMap, check_count, real_scalar, require
 
 
 @dataclass(frozen=True)
@@ -112,24 +112,6 @@ SETTING_RANGES = {"population": (2, 4096), "iterations": (1, 1000), "knots": (1,
 #: Accepted ε_d [m] and ε_e [score]: a margin of up to 2 m about the face
 #: (more counts every frame), an effort level up to REBA's highest score, 15.
 MARGIN_RANGES = {"eps_d": (0.0, 2.0), "eps_e": (0.0, 15.0)}
-
-
-def _check_pick(pick: object) -> None:
-    if not isinstance(pick, str) or pick not in PICKS:
-        raise InvalidValueError(f"pick must be one of {', '.join(PICKS)}; got {pick!r}")
-
-
-def check_count(name: str, value: object, lo: int, hi: int, other: str = "") -> int:
-    """``value`` as a Python int in [lo, hi] (numpy integers too; a bool is not one).
-
-    Raises:
-        InvalidValueError: Naming ``name``, the value and the range.
-    """
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not (
-            lo <= value <= hi):
-        raise InvalidValueError(f"{name} must be {other}an integer in [{lo}, {hi}]; "
-                                f"got {value!r}")
-    return int(value)
 
 
 def check_margin(name: str, value: object) -> float:
@@ -279,7 +261,7 @@ def plan_segment(
             f"got {type(processed).__name__}")
     require("settings", settings, PlannerSettings)
     segment = check_count("segment", segment, 0, MAX_SEGMENT)
-    _check_pick(pick)
+    check_pick(pick)
     context = context_or_new(context)
     candidates, executions, failures, setups, solutions = [], [], {}, {}, {}
     for variant, result in zip(settings.variants,
@@ -319,7 +301,7 @@ def plan_demonstration(
     """
     require("demo", demo, Demonstration, "Demonstration (see load_demonstration)")
     require("settings", settings, PlannerSettings)
-    _check_pick(pick)
+    check_pick(pick)
     context = context_or_new(context)
     processed = process_demonstration(demo, context=context)
     if not processed:

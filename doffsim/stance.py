@@ -69,8 +69,8 @@ class Stance(NamedTuple):
 DEMO_STANCE = Stance(1.25, 0.0, 3.141592653589793)
 
 
-def check_stance(stance: Stance, subject: Anthropometry) -> None:
-    """Rejects stances far from the robot or with the feet on its pedestal.
+def check_stance_region(stance: Stance) -> None:
+    """Rejects stances far from the robot or turned more than a turn (any subject).
 
     Raises:
         InvalidValueError: Naming the stance and the valid region.
@@ -85,6 +85,15 @@ def check_stance(stance: Stance, subject: Anthropometry) -> None:
             f"stance {tuple(stance)} is {math.hypot(stance.x, stance.y):.2f} m from the robot "
             f"base; valid stances lie within {MAX_STANCE_DISTANCE} m of it"
         )
+
+
+def check_stance(stance: Stance, subject: Anthropometry) -> None:
+    """Rejects stances out of :func:`check_stance_region` or with the feet on the pedestal.
+
+    Raises:
+        InvalidValueError: Naming the stance and the valid region.
+    """
+    check_stance_region(stance)
     # The feet occupy a circle about the stance frame: the toes reach
     # (1 - ANKLE_FROM_HEEL) of a foot length ahead of the ankle.
     radius = (1.0 - ANKLE_FROM_HEEL_FRACTION) * subject.foot_length

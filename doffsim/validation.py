@@ -34,6 +34,19 @@ def require(name: str, value: object, kind: type | tuple[type, ...], what: str =
         raise InvalidValueError(f"{name} must be a {expected}; got {type(value).__name__}")
 
 
+def check_count(name: str, value: object, lo: int, hi: int, other: str = "") -> int:
+    """``value`` as a Python int in [lo, hi] (numpy integers too; a bool is not one).
+
+    Raises:
+        InvalidValueError: Naming ``name``, the value and the range.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not (
+            lo <= value <= hi):
+        raise InvalidValueError(f"{name} must be {other}an integer in [{lo}, {hi}]; "
+                                f"got {value!r}")
+    return int(value)
+
+
 def real_array(name: str, value: object, expected: str) -> np.ndarray:
     """Returns ``value`` as a finite float64 array, or raises naming ``name``.
 

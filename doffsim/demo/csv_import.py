@@ -51,6 +51,7 @@ from doffsim.demo.types import Demonstration, Subject
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.human.names import JOINTS
 from doffsim.npzio import check_path
+from doffsim.paths import is_regular_file
 from doffsim.scene.grasp import GraspEvent
 from doffsim.stance import Stance
 
@@ -182,11 +183,7 @@ def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
 def _read_csv(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """The header and the data rows (with their 1-based line numbers) of a CSV file."""
     where = f"CSV file {path}"
-    try:
-        regular = path.is_file()
-    except OSError as exc:  # a name too long
-        raise InvalidValueError(f"cannot read {where}: {exc}") from exc
-    if not regular:  # a FIFO would block, a device never end
+    if not is_regular_file(path, where):
         raise InvalidValueError(f"cannot read {where}: it does not exist or is not a regular file")
     if path.stat().st_size > MAX_CSV_BYTES:
         raise InvalidValueError(f"{where} holds {path.stat().st_size} bytes; at most "

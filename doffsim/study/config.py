@@ -9,9 +9,9 @@ from dataclasses import dataclass
 from doffsim.demo.subjects import MAX_SUBJECTS
 from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.ik.stance_grid import StanceGrid
-from doffsim.planner import SETTING_RANGES, check_count, check_margin
+from doffsim.planner import SETTING_RANGES, check_margin
 from doffsim.ppe import PPE_ITEMS
-from doffsim.validation import real_scalar
+from doffsim.validation import check_count, real_scalar
 
 #: Items whose support variant the thesis does not plan (Table 7.1: the
 #: coverall comes off by transfer motions only).

@@ -27,7 +27,7 @@ from doffsim.errors import InvalidValueError
 from doffsim.evaluate import choose
 from doffsim.paths import read_json, write_text_atomically
 from doffsim.plan.scores import Scores
-from doffsim.stance import MAX_STANCE_DISTANCE, MAX_STANCE_YAW, Stance
+from doffsim.stance import Stance, check_stance_region
 
 #: Conditions of the study, one row each per subject and item.
 CONDITIONS = ("unassisted", "assisted_transfer", "assisted_support", "assisted")
@@ -121,11 +121,7 @@ class StudyRow:
                 object.__setattr__(self, name, bool(value))
         if self.stance is not None:
             stance = Stance.parse(self.stance)
-            if (math.hypot(stance.x, stance.y) > MAX_STANCE_DISTANCE
-                    or abs(stance.theta) > MAX_STANCE_YAW):
-                raise InvalidValueError(f"stance {tuple(stance)} is not a stance of the study "
-                                        f"(within {MAX_STANCE_DISTANCE} m of the robot, |theta| "
-                                        f"<= {MAX_STANCE_YAW:.4f} rad)")
+            check_stance_region(stance)
             object.__setattr__(self, "stance", Stance(*(_kept(v) for v in stance)))
 
     @classmethod

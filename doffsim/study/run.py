@@ -24,6 +24,7 @@ from pathlib import Path
 
 from doffsim.demo.subjects import simulated_subjects
 from doffsim.errors import DoffsimError, InvalidValueError
+from doffsim.npzio import doffsim_version
 from doffsim.paths import check_output_path, read_json, write_text_atomically
 from doffsim.processes import spawn_context, worker_setup
 from doffsim.study import report
@@ -44,8 +45,8 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def _read_config(path: Path, out: Path) -> dict:
-    """The ``study`` object of an existing ``config.json``, or one line saying why not."""
+def _read_config(path: Path, out: Path) -> tuple[dict, dict]:
+    """The ``study`` and ``versions`` objects of a ``config.json``, or one line saying why not."""
     damaged = (f"; it no longer says which study {out} holds, so its units cannot be trusted: "
                "move the folder aside or choose another --out")
     try:
@@ -56,13 +57,8 @@ def _read_config(path: Path, out: Path) -> dict:
     if not isinstance(study, dict):
         raise InvalidValueError(f"{path} is not a study's config.json (no \"study\" object)"
                                 f"{damaged}")
-    return study
-
-
-def _read_versions(path: Path) -> dict | None:
-    data = read_json(path, str(path))
-    versions = data.get("versions") if isinstance(data, dict) else None
-    return versions if isinstance(versions, dict) else None
+    versions = data.get("versions")
+    return study, versions if isinstance(versions, dict) else {}
 
 
 def _check_config(out: Path, config: StudyConfig, resume: bool,
@@ -82,13 +78,12 @@ def _check_config(out: Path, config: StudyConfig, resume: bool,
         if resume and notify is not None:
             notify(f"--resume: {out} holds no study yet; starting a new one there")
         return True
-    previous = _read_config(path, out)
+    previous, versions = _read_config(path, out)
     current = config.as_json()
-    if resume and notify is not None:
-        written = (_read_versions(path) or {}).get("doffsim")
-        if written not in (None, _versions()["doffsim"]):
-            notify(f"{path} was written by doffsim {written}; this is doffsim "
-                   f"{_versions()['doffsim']}: the resumed units may differ from the earlier ones")
+    written, running = versions.get("doffsim"), doffsim_version()
+    if resume and notify is not None and written not in (None, running):
+        notify(f"{path} was written by doffsim {written}; this is doffsim {running}: the "
+               "resumed units may differ from the earlier ones")
     if previous != current:
         if resume:
             differ = ", ".join(f"{key} {previous.get(key)!r} there, {current.get(key)!r} here"
