@@ -80,8 +80,8 @@ def score_execution(execution: Execution, eps_d: float = DEFAULT_EPS_D,
     uses (the right arm if it names none).
     """
     require("execution", execution, Execution)
-    times = execution.times[: execution.plan_frames]
-    return score_motion(execution.model, execution.handle, times, execution.plan_qpos, eps_d,
+    return score_motion(execution.model, execution.handle, execution.plan_times,
+                        execution.plan_qpos, eps_d,
                         eps_e, arms=execution.plan.arms or ("right",))
 
 
@@ -108,7 +108,7 @@ def executed_closure(execution: Execution) -> tuple[float, float]:
     start, end = held
     data = mujoco.MjData(model)
     poses = []
-    for q in execution.qpos[start : end + 1]:
+    for q in execution.plan_qpos[start : end + 1]:
         data.qpos[:] = q
         mujoco.mj_kinematics(model, data)
         T = [geometry.from_pos_mat(data.site_xpos[s], data.site_xmat[s])

@@ -206,7 +206,8 @@ def _plan_variant(processed: ProcessedSegment, segment: int, settings: PlannerSe
                                   nthread=nthread, time_budget=settings.time_budget,
                                   context=context)
         plan = pipeline.plan(solution, segment=segment, context=context)
-        execution = execute_plan(plan, style_noise=settings.style_noise, context=context)
+        execution = execute_plan(plan, style_noise=settings.style_noise, context=context,
+                                 before=processed.person_steps)
         candidate = evaluated(plan, execution, settings.eps_d, settings.eps_e)
     except DoffsimError as exc:
         return _VariantResult(setup, solution, failure=str(exc))

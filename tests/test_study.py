@@ -170,10 +170,12 @@ def test_rows_keep_ten_decimals_and_round_trip_through_their_files(tmp_path):
     assert read_unit(unit_path(tmp_path, "goggles", "s01")) == [row]
     (tmp_path / "scores.csv").write_text(format_scores([row]))
     assert read_scores(tmp_path / "scores.csv") == [row]
-    # A unit file of the first layout (the CSV's cells) still reads.
+    # A unit file of an older layout (without lambda_setup and success) is refused by name,
+    # so that resume computes it again.
     old = tmp_path / "old.json"
-    old.write_text(json.dumps({"schema": 1, "rows": [cells]}))
-    assert read_unit(old) == [row]
+    old.write_text(json.dumps({"schema": 2, "rows": [row.as_record()]}))
+    with pytest.raises(InvalidValueError, match=r"older doffsim's \(schema 2"):
+        read_unit(old)
     with pytest.raises(InvalidValueError, match="feasible"):
         StudyRow.from_csv_cells({**cells, "feasible": "yes"}, "here")
     with pytest.raises(InvalidValueError, match="condition"):
@@ -259,7 +261,9 @@ DAMAGE = {
     "another-items-rows": _other_item,
     "schema-1-no-rows": lambda out: _unit(out).write_text('{"schema": 1, "rows": []}'),
     "schema-2-no-rows": lambda out: _unit(out).write_text('{"schema": 2, "rows": []}'),
-    "schema-3": lambda out: _write_rows(_unit(out), _record_rows(_unit(out)), schema=3),
+    "schema-3-no-rows": lambda out: _unit(out).write_text('{"schema": 3, "rows": []}'),
+    "schema-2": lambda out: _write_rows(_unit(out), _record_rows(_unit(out)), schema=2),
+    "schema-4": lambda out: _write_rows(_unit(out), _record_rows(_unit(out)), schema=4),
     "json-list": lambda out: _unit(out).write_text("[1, 2]"),
     "json-null": lambda out: _unit(out).write_text("null"),
     "not-json": lambda out: _unit(out).write_text("{ not json"),

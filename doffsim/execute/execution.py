@@ -14,6 +14,12 @@ away from the scene's home pose, a pre-roll (:data:`PRE_ROLL`) first moves
 the person and the robot there with the item worn (not part of the plan's
 clock). After the last frame the scene runs on for :data:`SETTLE` so that a
 released item falls and comes to rest.
+
+With the person's own steps (``before``, :class:`~doffsim.process.person_steps.PersonSteps`:
+the coverall's unzipping), the execution is the whole assisted procedure:
+the person first does those steps in the same scene (the robot holding
+its home pose), releasing the ties as the demonstration did, and the plan
+starts where they end. Their frames come first (``Execution.lead_frames``).
 """
 
 from __future__ import annotations
@@ -34,11 +40,12 @@ from doffsim.human import names as human_names
 from doffsim.plan.plan import Plan
 from doffsim.ppe.state import PpeState, ppe_state
 from doffsim.ppe.ties import TieMonitor
+from doffsim.process.person_steps import PersonSteps
 from doffsim.robot import names as robot_names
 from doffsim.scene.grasp import GraspError, GraspEvent, grasp, release
 from doffsim.scene.handle import SceneHandle
 from doffsim.scene.simulate import warning_counts
-from doffsim.validation import FrozenMap
+from doffsim.validation import FrozenMap, require
 
 #: Move from home to the plan's first frame before the plan starts [s].
 PRE_ROLL = 1.0
@@ -64,13 +71,17 @@ class Execution:
         qpos: Full scene configuration at each of those times, (m, nq).
         contact_force: Largest contact force on the person from the robot or
             the PPE it holds, over each frame's steps, (m,) [N].
-        plan_frames: How many of the frames belong to the plan (the rest settle).
+        plan_frames: How many of the frames belong to the plan (after the
+            lead frames; the rest settle).
         final: The item's state at the end.
         safety: The safety report over the plan and the settling time.
         robot_penetration: Deepest robot-to-person contact over the run [m], >= 0.
         grasp_failures: Events that could not be carried out (too far).
         released_ties: Ties that broke, in order.
         warnings: MuJoCo warnings (name -> count); none is expected.
+        lead_frames: Frames of the person's own steps before the plan's
+            first frame (0 without them); ``times`` starts at the first.
+        person_steps: Those steps, or None.
     """
 
     plan: Plan
@@ -86,6 +97,8 @@ class Execution:
     grasp_failures: tuple[GraspEvent, ...] = ()
     released_ties: tuple[str, ...] = ()
     warnings: Mapping[str, int] = field(default_factory=lambda: FrozenMap({}))
+    lead_frames: int = 0
+    person_steps: PersonSteps | None = None
 
     @property
     def off_body(self) -> bool:
@@ -93,9 +106,24 @@ class Execution:
         return self.final.off_body
 
     @property
+    def plan_span(self) -> slice:
+        """The plan's frames (after the person's own steps, before the settling)."""
+        return slice(self.lead_frames, self.lead_frames + self.plan_frames)
+
+    @property
+    def procedure_span(self) -> slice:
+        """The person's own steps and the plan: every frame but the settling."""
+        return slice(0, self.lead_frames + self.plan_frames)
+
+    @property
+    def plan_times(self) -> np.ndarray:
+        """Times of the plan's frames on the execution's clock [s], (n,)."""
+        return self.times[self.plan_span]
+
+    @property
     def plan_qpos(self) -> np.ndarray:
         """Configurations over the plan's frames only, (n, nq)."""
-        return self.qpos[: self.plan_frames]
+        return self.qpos[self.plan_span]
 
 
 class _Servos:
@@ -129,18 +157,28 @@ class _Servos:
 class _PlanRunner:
     """Steps a plan through the full scene, with its monitors (see :func:`execute_plan`)."""
 
-    def __init__(self, plan: Plan, tremor: float, seed: int, context: RunContext) -> None:
+    def __init__(self, plan: Plan, tremor: float, seed: int, context: RunContext,
+                 before: PersonSteps | None = None) -> None:
         self.plan = plan
+        self.before = before
         self.model, self.handle = context.scene(
             plan.subject.anthropometry, plan.stance, ppe=plan.task, tools=plan.tools)
         model = self.model
         self.data = mujoco.MjData(model)
         self.handle.reset(model, self.data)
         ties = self.handle.ppe_item.ties if self.handle.ppe_item is not None else {}
-        for name in plan.opened_ties:  # opened by the person before the segment
+        self._tie_eqs = ties
+        opened = before.ties if before is not None else ()
+        for name in (*plan.opened_ties, *opened):
             if name not in ties:
-                raise unknown_name(f"{plan.task} tie (plan.opened_ties)", name, tuple(ties))
-            self.data.eq_active[ties[name]] = 0
+                raise unknown_name(f"{plan.task} tie", name, tuple(ties))
+        if before is not None and not set(plan.opened_ties) <= set(opened):
+            raise InvalidValueError(
+                f"the person's steps release {list(opened)}, not every tie the plan takes as "
+                f"opened ({list(plan.opened_ties)})")
+        if before is None:
+            for name in plan.opened_ties:  # opened by the person before the segment
+                self.data.eq_active[ties[name]] = 0
         self.servos = _Servos(self.handle, plan, model, tremor, seed)
         self.ties = TieMonitor(model, self.handle)
         self.safety = SafetyMonitor(model, self.handle)
@@ -175,9 +213,42 @@ class _PlanRunner:
             if mask.any():
                 self.penetration = max(self.penetration, float(-data.contact.dist[:n][mask].min()))
 
+    def person_steps(self, times: list[float], qpos: list[np.ndarray]) -> None:
+        """The person's own steps, the robot at home: frames recorded into ``times``/``qpos``."""
+        steps, model, data = self.before, self.model, self.data
+        _, robot = self._home()
+        dt = model.opt.timestep
+        pending = sorted(steps.events, key=lambda e: e.time)
+        ties = list(steps.tie_releases)
+
+        def events(t: float) -> None:
+            while ties and ties[0].time <= t + 1e-9:
+                data.eq_active[self._tie_eqs[ties.pop(0).tie]] = 0
+            self.apply_events(t, pending)
+
+        events(steps.times[0])
+        times.append(float(steps.times[0]))
+        qpos.append(data.qpos.copy())
+        self._frame_done()
+        for k in range(steps.times.size - 1):
+            span = steps.times[k + 1] - steps.times[k]
+            n = max(round(span / dt), 1)
+            for s in range(1, n + 1):
+                w = s / n
+                self.servos.set(data, (1 - w) * steps.human_qpos[k] + w * steps.human_qpos[k + 1],
+                                robot)
+                self.step()
+                events(steps.times[k] + w * span)
+            times.append(float(steps.times[k + 1]))
+            qpos.append(data.qpos.copy())
+            self._frame_done()
+        events(np.inf)  # anything left (a release at the last instant)
+
     def pre_roll(self) -> None:
         plan = self.plan
         human0, robot0 = self._home()
+        if self.before is not None:
+            human0 = self.before.human_qpos[-1]
         if np.allclose(human0, plan.human_qpos[0], atol=1e-3) and np.allclose(
                 robot0, plan.robot_qpos[0], atol=1e-3):
             return
@@ -187,7 +258,6 @@ class _PlanRunner:
             self.servos.set(self.data, human0 + s * (plan.human_qpos[0] - human0),
                             robot0 + s * (plan.robot_qpos[0] - robot0))
             self.step()
-        self.data.time = 0.0
 
     def _frame_done(self) -> None:
         self.forces.append(self.frame_force)
@@ -206,12 +276,20 @@ class _PlanRunner:
 
     def run(self) -> Execution:
         plan, model, data = self.plan, self.model, self.data
-        self.pre_roll()
-        pending = sorted(plan.events, key=lambda e: e.time)
         times, qpos = [], []
+        shift = 0.0  # plan clock -> execution clock
+        if self.before is not None:
+            self.person_steps(times, qpos)
+            frame = float(np.median(np.diff(plan.times))) if plan.times.size > 1 else 0.02
+            shift = times[-1] + frame - plan.times[0]
+        lead = len(times)
+        self.pre_roll()
+        if self.before is None:
+            data.time = 0.0  # the plan's clock
+        pending = sorted(plan.events, key=lambda e: e.time)
         dt = model.opt.timestep
         self.apply_events(plan.times[0], pending)
-        times.append(plan.times[0])
+        times.append(plan.times[0] + shift)
         qpos.append(data.qpos.copy())
         self._frame_done()
         for k in range(plan.times.size - 1):
@@ -223,16 +301,16 @@ class _PlanRunner:
                                 (1 - w) * plan.robot_qpos[k] + w * plan.robot_qpos[k + 1])
                 self.step()
                 self.apply_events(plan.times[k] + w * span, pending)
-            times.append(plan.times[k + 1])
+            times.append(plan.times[k + 1] + shift)
             qpos.append(data.qpos.copy())
             self._frame_done()
-        plan_frames = len(times)
+        plan_frames = len(times) - lead
         frame = float(np.median(np.diff(plan.times)))
         per_frame = max(round(frame / dt), 1)
         for k in range(1, round(SETTLE / frame) + 1):
             for _ in range(per_frame):
                 self.step()
-            times.append(plan.times[-1] + k * per_frame * dt)
+            times.append(plan.times[-1] + shift + k * per_frame * dt)
             qpos.append(data.qpos.copy())
             self._frame_done()
         mujoco.mj_forward(model, data)
@@ -242,6 +320,7 @@ class _PlanRunner:
             final=ppe_state(model, data, self.handle), safety=self.safety.report(),
             robot_penetration=self.penetration, grasp_failures=tuple(self.failures),
             released_ties=tuple(self.released), warnings=FrozenMap(warning_counts(data)),
+            lead_frames=lead, person_steps=self.before,
         )
 
 
@@ -258,7 +337,8 @@ def _min_jerk(tau: float) -> float:
 
 
 def execute_plan(plan: Plan, style_noise: bool = False, seed: int | None = None, *,
-                 context: RunContext | None = None) -> Execution:
+                 context: RunContext | None = None,
+                 before: PersonSteps | None = None) -> Execution:
     """Runs a plan in the full scene and reports what happened.
 
     Args:
@@ -268,6 +348,9 @@ def execute_plan(plan: Plan, style_noise: bool = False, seed: int | None = None,
             demonstrations) instead of exactly.
         seed: Seed of that noise (default the subject's seed).
         context: The run's scenes (default a fresh one).
+        before: The person's own steps before the plan
+            (``ProcessedSegment.person_steps``): executed first, in the same
+            scene; they release the ties the plan takes as opened.
 
     Returns:
         The :class:`Execution`.
@@ -284,7 +367,10 @@ def execute_plan(plan: Plan, style_noise: bool = False, seed: int | None = None,
         raise InvalidValueError(f"style_noise must be True or False; got {style_noise!r}")
     if seed is not None:
         seed = check_seed(seed)
+    if before is not None:
+        require("before", before, PersonSteps,
+                "None or PersonSteps (ProcessedSegment.person_steps)")
     tremor = plan.subject.style.tremor if style_noise else 0.0
     runner = _PlanRunner(plan, tremor, plan.subject.seed if seed is None else seed,
-                         context_or_new(context))
+                         context_or_new(context), before)
     return runner.run()

@@ -36,6 +36,7 @@ from doffsim.process.critical_points import (
     find_critical_points,
 )
 from doffsim.process.hold import RobotHold, robot_hold
+from doffsim.process.person_steps import PersonSteps, person_steps
 from doffsim.process.target_body import (
     BodyPoses,
     _full_configuration,
@@ -117,6 +118,10 @@ class ProcessedSegment:
         hold: How the robot takes over the item (sites, arms, tools, the part
             it holds and that part's motion); None where the demonstration
             does not record the part the robot holds.
+        person_steps: What the assisted person still does before the
+            segment (the frames that opened ``opened_ties``,
+            :func:`doffsim.process.person_steps.person_steps`); None when
+            the segment starts with every tie fastened.
     """
 
     segment: Segment
@@ -144,6 +149,7 @@ class ProcessedSegment:
     T_world_body_rest: np.ndarray
     opened_ties: tuple[str, ...]
     hold: RobotHold | None
+    person_steps: PersonSteps | None = None
 
 
 def _check_transforms(name: str, value: object, n: int | None = None) -> np.ndarray:
@@ -292,6 +298,7 @@ def _process(
         T_world_body_rest=frozen(rest_poses.poses[0, rest_poses.names.index(body)]),
         opened_ties=ties_opened_before(demo.ppe_state, segment.start_index),
         hold=hold,
+        person_steps=person_steps(demo, segment),
     )
 
 

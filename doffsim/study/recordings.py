@@ -59,15 +59,24 @@ def record_condition(path: Path, model, handle, times, qpos, *, eps_d: float,
 
 
 def record_execution(path: Path, execution: Execution, plan: Plan, eps_d: float) -> None:
-    """An executed plan (its frames, without the settling) as a recording, its events marked."""
+    """An executed procedure (the person's own steps and the plan, without the settling).
+
+    The plan's events are marked on the execution's clock, and the phases
+    (``phases``: the person's own steps, the robot's segment) where they start.
+    """
+    shift = float(execution.plan_times[0] - plan.times[0])
     markers = {}
     for grasper in sorted({e.grasper for e in plan.events}):
         events = [e for e in plan.events if e.grasper == grasper]
         markers[f"events/{grasper.replace('/', '_')}"] = (
-            [e.time for e in events], [f"{e.action} {e.site}" for e in events])
-    n = execution.plan_frames
-    record_condition(path, execution.model, execution.handle, execution.times[:n],
-                     execution.qpos[:n], eps_d=eps_d, markers=markers, stance=plan.stance)
+            [e.time + shift for e in events], [f"{e.action} {e.site}" for e in events])
+    phases = ([float(execution.times[0])], ["person's own steps"]) if execution.lead_frames else (
+        [], [])
+    markers["phases"] = (phases[0] + [float(execution.plan_times[0])],
+                         phases[1] + [f"robot's segment ({plan.variant})"])
+    span = execution.procedure_span
+    record_condition(path, execution.model, execution.handle, execution.times[span],
+                     execution.qpos[span], eps_d=eps_d, markers=markers, stance=plan.stance)
 
 
 def record_demonstration(path: Path, demo: Demonstration,

@@ -1,12 +1,16 @@
 """The study's tables and plots, from ``scores.csv``: Table 7.2's analogue, box plots.
 
 ``table.md`` holds, per item and condition (unassisted, assisted = the
-variant with the lower λ per subject, ``doffsim.study.rows.choose_assisted``),
-the mean, standard deviation and number of outliers (beyond 1.5 IQR from
-the quartiles) of λ and of E_REBA (and E_RULA), the thesis' own numbers
-beside (Table 7.2 gives λ; E is only plotted in the thesis, Figure 7.3),
-and a paired Wilcoxon signed-rank test with its matched-pairs rank-biserial
-effect size r per item.
+variant with the lower λ per subject, tried again with the other variant
+where it failed, ``doffsim.study.rows.choose_assisted``), the mean,
+standard deviation and number of outliers (beyond 1.5 IQR from the
+quartiles) of λ and of E_REBA (and E_RULA) over the subjects whose assisted
+trial succeeded (a failed trial is counted in its own column, never as a
+score), the thesis' own numbers beside (Table 7.2 gives λ; E is only
+plotted in the thesis, Figure 7.3), and a paired Wilcoxon signed-rank test
+with its matched-pairs rank-biserial effect size r per item. Then λ once
+more without the repeat (the first choice, where it succeeded), the
+success rates per condition and how the variants fared.
 ``hands_to_face.png`` and ``effort.png`` are box plots like Figures 7.2 and 7.3.
 """
 
@@ -20,7 +24,7 @@ import numpy as np
 from scipy import stats
 
 from doffsim.paths import write_atomically, write_text_atomically
-from doffsim.study.rows import StudyRow, read_scores
+from doffsim.study.rows import StudyRow, first_choice, read_scores
 
 #: Thesis Table 7.2: hands-to-face score λ, (mean, std, outliers) per item,
 #: unassisted and robot-assisted (ten human subjects, Kinect at 30 Hz).
@@ -65,12 +69,28 @@ def paired_test(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, i
     return p, r, int(d.size)
 
 
+def first_choices(rows: Sequence[StudyRow]) -> list[StudyRow]:
+    """Per item and subject, the variant row tried first (:func:`first_choice`), as ``assisted``."""
+    by: dict[tuple[str, str], list[StudyRow]] = {}
+    for r in rows:
+        if r.condition in ("assisted_transfer", "assisted_support"):
+            by.setdefault((r.task, r.subject), []).append(r)
+    chosen = (first_choice(variants) for variants in by.values())
+    return [c.as_assisted() for c in chosen if c is not None]
+
+
+def _compared(row: StudyRow) -> bool:
+    """An assisted trial enters the comparison only where it succeeded."""
+    return row.condition != "assisted" or bool(row.success)
+
+
 def _pairs(rows: Sequence[StudyRow], task: str, metric: str) -> tuple[list[float], list[float]]:
-    """Unassisted and assisted values of the subjects that have both."""
+    """Unassisted and assisted values of the subjects that have both (the assisted succeeded)."""
     by = {}
     for r in rows:
         value = getattr(r, metric)
-        if r.task == task and r.condition in ("unassisted", "assisted") and value is not None:
+        if (r.task == task and r.condition in ("unassisted", "assisted") and value is not None
+                and _compared(r)):
             by.setdefault(r.subject, {})[r.condition] = value
     subjects = sorted(s for s, v in by.items() if len(v) == 2)
     return [by[s]["unassisted"] for s in subjects], [by[s]["assisted"] for s in subjects]
@@ -78,7 +98,39 @@ def _pairs(rows: Sequence[StudyRow], task: str, metric: str) -> tuple[list[float
 
 def _values(rows: Sequence[StudyRow], task: str, condition: str, metric: str) -> list[float]:
     return [getattr(r, metric) for r in rows
-            if r.task == task and r.condition == condition and getattr(r, metric) is not None]
+            if r.task == task and r.condition == condition and getattr(r, metric) is not None
+            and _compared(r)]
+
+
+def _failed(rows: Sequence[StudyRow], task: str) -> int:
+    return sum(1 for r in rows if r.task == task and r.condition == "assisted"
+               and not r.success)
+
+
+def _rate(rows: Sequence[StudyRow], task: str, condition: str) -> str:
+    trials = [r for r in rows if r.task == task and r.condition == condition
+              and r.success is not None]
+    return f"{sum(1 for r in trials if r.success)}/{len(trials)}" if trials else "–"
+
+
+def _comparison(rows: Sequence[StudyRow], tasks: Sequence[str], metric: str) -> list[str]:
+    """One metric's table: unassisted vs assisted over the successful assisted trials."""
+    out = ["| item | n | unassisted mean | std | outliers | assisted mean | std | outliers "
+           "| assisted failed | thesis unassisted mean (std) | thesis assisted mean (std) "
+           "| Wilcoxon p | r |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for task in tasks:
+        ua = describe(_values(rows, task, "unassisted", metric))
+        aa = describe(_values(rows, task, "assisted", metric))
+        a, b = _pairs(rows, task, metric)
+        p, r, _ = paired_test(a, b)
+        thesis = THESIS_LAMBDA.get(task) if metric == "hands_to_face" else None
+        tu = f"{thesis[0][0]} ({thesis[0][1]})" if thesis else "figure only"
+        ta = f"{thesis[1][0]} ({thesis[1][1]})" if thesis else "figure only"
+        out.append(f"| {task} | {len(a)} | {_fmt(ua[0])} | {_fmt(ua[1])} | {ua[2]} | "
+                   f"{_fmt(aa[0])} | {_fmt(aa[1])} | {aa[2]} | {_failed(rows, task)} | {tu} | "
+                   f"{ta} | {_fmt(p)} | {_fmt(r)} |")
+    return out
 
 
 def _fmt(x: float) -> str:
@@ -88,29 +140,39 @@ def _fmt(x: float) -> str:
 def table_markdown(rows: Sequence[StudyRow], tasks: Sequence[str]) -> str:
     """The Markdown report (see the module docstring)."""
     out = ["# doffsim study: unassisted vs robot-assisted doffing", "",
-           "Simulated subjects; 'assisted' is, per subject and item, the variant with the "
-           "lower λ (thesis §7.0.2), among the feasible plans that took the item off safely "
-           "where there are any. Thesis columns: Table 7.2 (ten people, Kinect). "
-           "Outliers: beyond 1.5 IQR. Wilcoxon: paired signed-rank test, unassisted vs "
-           "assisted; r: matched-pairs rank-biserial correlation (positive: unassisted "
-           "higher).", ""]
+           "Simulated subjects. Both conditions are scored over the same span: from the item "
+           "worn to the item let go of in a bin, the person's own steps included (the "
+           "coverall's unzipping). A trial succeeds when the item came off, reached the bin "
+           "and no contact force exceeded its ISO/TS 15066 limit. 'assisted' is, per subject "
+           "and item, the variant with the lower λ (thesis §7.0.2) by the planner's tiers, "
+           "tried again with the other variant where it failed, as the thesis repeated a "
+           "failed trial; n counts the subjects whose assisted trial succeeded, and a trial "
+           "that failed both times is counted under 'assisted failed', never as a score. "
+           "Thesis columns: Table 7.2 (ten people, Kinect). Outliers: beyond 1.5 IQR. "
+           "Wilcoxon: paired signed-rank test, unassisted vs assisted; r: matched-pairs "
+           "rank-biserial correlation (positive: unassisted higher).", ""]
     for metric, label in METRICS:
-        out += [f"## {label}", "",
-                "| item | n | unassisted mean | std | outliers | assisted mean | std | outliers "
-                "| thesis unassisted mean (std) | thesis assisted mean (std) | Wilcoxon p | r |",
-                "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-        for task in tasks:
-            ua = describe(_values(rows, task, "unassisted", metric))
-            aa = describe(_values(rows, task, "assisted", metric))
-            a, b = _pairs(rows, task, metric)
-            p, r, _ = paired_test(a, b)
-            thesis = THESIS_LAMBDA.get(task) if metric == "hands_to_face" else None
-            tu = f"{thesis[0][0]} ({thesis[0][1]})" if thesis else "figure only"
-            ta = f"{thesis[1][0]} ({thesis[1][1]})" if thesis else "figure only"
-            out.append(f"| {task} | {len(a)} | {_fmt(ua[0])} | {_fmt(ua[1])} | {ua[2]} | "
-                       f"{_fmt(aa[0])} | {_fmt(aa[1])} | {aa[2]} | {tu} | {ta} | {_fmt(p)} | "
-                       f"{_fmt(r)} |")
-        out.append("")
+        out += [f"## {label}", "", *_comparison(rows, tasks, metric), ""]
+    firsts = [r for r in rows if r.condition != "assisted"] + first_choices(rows)
+    out += ["## λ without the repeat", "",
+            "The variant tried first only, over the subjects where it succeeded (n); "
+            "'assisted failed' counts the first trials that failed.", "",
+            *_comparison(firsts, tasks, "hands_to_face"), ""]
+    out += ["## Success", "",
+            "Trials that took the item off into its bin without exceeding an ISO/TS 15066 "
+            "limit, per condition; λ_setup: mean part of the assisted λ from the person's "
+            "own steps (successful assisted trials).", "",
+            "| item | unassisted | assisted transfer | assisted support | assisted, first "
+            "choice | assisted, with repeat | λ_setup (assisted) |",
+            "|---|---|---|---|---|---|---|"]
+    for task in tasks:
+        setup = describe(_values(rows, task, "assisted", "lambda_setup"))[0]
+        out.append(f"| {task} | {_rate(rows, task, 'unassisted')} | "
+                   f"{_rate(rows, task, 'assisted_transfer')} | "
+                   f"{_rate(rows, task, 'assisted_support')} | "
+                   f"{_rate(firsts, task, 'assisted')} | {_rate(rows, task, 'assisted')} | "
+                   f"{_fmt(setup)} |")
+    out.append("")
     out += ["## Variants", "",
             "| item | transfer plans | support plans | chosen transfer | chosen support | "
             "unsafe plans | item off (assisted) |", "|---|---|---|---|---|---|---|"]

@@ -28,25 +28,28 @@ from doffsim.evaluate import choose
 from doffsim.paths import read_json, write_text_atomically
 from doffsim.plan.scores import Scores
 from doffsim.stance import Stance, check_stance_region
+from doffsim.study.scope import TrialScores
 
 #: Conditions of the study, one row each per subject and item.
 CONDITIONS = ("unassisted", "assisted_transfer", "assisted_support", "assisted")
 #: Columns of ``scores.csv``.
 COLUMNS = (
-    "task", "subject", "condition", "variant", "lambda", "effort_reba", "effort_rula",
-    "duration_s", "manipulability", "score", "feasible", "off_body", "safe",
-    "robot_penetration_m", "stance_x", "stance_y", "stance_theta", "note",
+    "task", "subject", "condition", "variant", "lambda", "lambda_setup", "effort_reba",
+    "effort_rula", "duration_s", "manipulability", "score", "feasible", "off_body", "safe",
+    "success", "robot_penetration_m", "stance_x", "stance_y", "stance_theta", "note",
 )
 #: Decimals a row keeps of every number.
 DECIMALS = 10
-#: The unit files' layout: 2 keeps typed values (1 kept the CSV cells, still read).
-UNIT_SCHEMA = 2
+#: The unit files' layout: 3 keeps typed values with ``lambda_setup`` and
+#: ``success`` (an older doffsim's units, schemas 1 and 2, are computed again).
+UNIT_SCHEMA = 3
 #: Row field -> its column, for the numbers and flags (the stance has three).
-_NUMBER_COLUMNS = (("hands_to_face", "lambda"), ("effort_reba", "effort_reba"),
+_NUMBER_COLUMNS = (("hands_to_face", "lambda"), ("lambda_setup", "lambda_setup"),
+                   ("effort_reba", "effort_reba"),
                    ("effort_rula", "effort_rula"), ("duration", "duration_s"),
                    ("manipulability", "manipulability"), ("score", "score"),
                    ("robot_penetration", "robot_penetration_m"))
-_FLAG_COLUMNS = ("feasible", "off_body", "safe")
+_FLAG_COLUMNS = ("feasible", "off_body", "safe", "success")
 _STANCE_COLUMNS = ("stance_x", "stance_y", "stance_theta")
 _TEXT_COLUMNS = ("task", "subject", "condition", "variant", "note")
 
@@ -67,7 +70,10 @@ class StudyRow:
         subject: The simulated subject's name (``s01``...).
         condition: One of :data:`CONDITIONS`.
         variant: ``"transfer"``, ``"support"`` or ``""`` (unassisted, or no plan).
-        hands_to_face: λ [m·frame] (column ``lambda``).
+        hands_to_face: λ [m·frame] (column ``lambda``), over the compared
+            span (:mod:`doffsim.study.scope`: the item worn to the item let go of).
+        lambda_setup: The part of λ from the person's own steps before the
+            robot's segment [m·frame] (assisted rows; 0 where there are none).
         effort_reba: E_REBA [score·s].
         effort_rula: E_RULA [score·s].
         duration: Duration [s] (column ``duration_s``).
@@ -76,6 +82,8 @@ class StudyRow:
         feasible: The plan passed its pipeline's checks (None: not known).
         off_body: The item ended off the person.
         safe: No contact force over an ISO/TS 15066 limit.
+        success: The item came off, reached the bin and ``safe``
+            (:class:`doffsim.study.scope.TrialScores`); None: no trial ran.
         robot_penetration: Deepest robot-to-person contact [m] (column ``robot_penetration_m``).
         stance: Where the person stood.
         note: Why a variant has no plan, which segment was planned, ...
@@ -86,6 +94,7 @@ class StudyRow:
     condition: str
     variant: str = ""
     hands_to_face: float | None = None
+    lambda_setup: float | None = None
     effort_reba: float | None = None
     effort_rula: float | None = None
     duration: float | None = None
@@ -94,6 +103,7 @@ class StudyRow:
     feasible: bool | None = None
     off_body: bool | None = None
     safe: bool | None = None
+    success: bool | None = None
     robot_penetration: float | None = None
     stance: Stance | None = None
     note: str = ""
@@ -119,6 +129,9 @@ class StudyRow:
                 if not isinstance(value, (bool, np.bool_)):
                     raise InvalidValueError(f"{name} must be True, False or None; got {value!r}")
                 object.__setattr__(self, name, bool(value))
+        if self.success and not (self.off_body and self.safe):
+            raise InvalidValueError(f"a trial that succeeded took the item off safely; got "
+                                    f"off_body={self.off_body}, safe={self.safe}")
         if self.stance is not None:
             stance = Stance.parse(self.stance)
             check_stance_region(stance)
@@ -126,12 +139,16 @@ class StudyRow:
 
     @classmethod
     def scored(cls, task: str, subject: str, condition: str, variant: str,
-               scores: Scores | None, **other: object) -> StudyRow:
-        """A row with the numbers of ``scores`` (and any other fields)."""
-        values = {} if scores is None else {
-            "hands_to_face": scores.hands_to_face, "effort_reba": scores.effort_reba,
-            "effort_rula": scores.effort_rula, "duration": scores.duration,
-            "manipulability": scores.manipulability, "score": scores.score}
+               trial: TrialScores, plan: Scores | None = None, **other: object) -> StudyRow:
+        """A row of a trial scored over the compared span (MS and S from ``plan``'s scores)."""
+        scores = trial.scores
+        values = {
+            "hands_to_face": scores.hands_to_face, "lambda_setup": trial.lambda_setup,
+            "effort_reba": scores.effort_reba, "effort_rula": scores.effort_rula,
+            "duration": scores.duration, "off_body": trial.off_body, "safe": trial.safe,
+            "success": trial.success}
+        if plan is not None:
+            values.update(manipulability=plan.manipulability, score=plan.score)
         return cls(task, subject, condition, variant, **values, **other)
 
     def as_assisted(self) -> StudyRow:
@@ -185,7 +202,7 @@ class StudyRow:
 
     @classmethod
     def from_csv_cells(cls, cells: Mapping[str, str], where: str) -> StudyRow:
-        """A row from ``scores.csv``'s cells (or a schema-1 unit file's).
+        """A row from ``scores.csv``'s cells.
 
         Raises:
             InvalidValueError: For a cell that does not read as its column's type.
@@ -214,8 +231,12 @@ class StudyRow:
         return cls.from_record(record, where)
 
 
-def choose_assisted(rows: Sequence[StudyRow]) -> StudyRow | None:
-    """The assisted variant compared against the unassisted one.
+def _rank(row: StudyRow) -> tuple[float, float]:
+    return row.hands_to_face, row.score if row.score is not None else math.inf
+
+
+def first_choice(rows: Sequence[StudyRow]) -> StudyRow | None:
+    """The assisted variant tried first: the lower λ by the planner's tiers.
 
     The lower λ (thesis §7.0.2; ties: the lower S), by the planner's tiers
     (:func:`doffsim.evaluate.choose`): among the feasible plans that took
@@ -230,8 +251,25 @@ def choose_assisted(rows: Sequence[StudyRow]) -> StudyRow | None:
     scored = [r for r in rows if r.hands_to_face is not None]
     if not scored:
         return None
-    return scored[choose(scored, rank=lambda r: (
-        r.hands_to_face, r.score if r.score is not None else math.inf))]
+    return scored[choose(scored, rank=_rank)]
+
+
+def choose_assisted(rows: Sequence[StudyRow]) -> StudyRow | None:
+    """The assisted trial compared against the unassisted one, repeated as the thesis did.
+
+    The :func:`first_choice`; where that trial failed (``success`` false:
+    not off, not in the bin or unsafe), the trial is repeated with the other
+    variant, the first choice among the variants that succeeded. Where none
+    succeeded it stays the first choice, a failure (``success`` false),
+    which the report counts apart, never as λ = 0.
+
+    Returns:
+        The chosen row, or None if no row has a λ (no variant was executed).
+    """
+    first = first_choice(rows)
+    if first is None or first.success:
+        return first
+    return first_choice([r for r in rows if r.success]) or first
 
 
 # Unit files and scores.csv ----------------------------------------------------------
@@ -249,7 +287,7 @@ def write_unit(out: Path, task: str, subject: str, rows: Sequence[StudyRow]) -> 
 
 
 def read_unit(path: Path, task: str | None = None, subject: str | None = None) -> list[StudyRow]:
-    """Rows of a unit file (checked; schema 1 files, which kept CSV cells, are read too).
+    """Rows of a unit file (checked).
 
     Args:
         path: The unit file.
@@ -264,11 +302,14 @@ def read_unit(path: Path, task: str | None = None, subject: str | None = None) -
     data = read_json(path, f"unit file {path}")
     rows = data.get("rows") if isinstance(data, dict) else None
     schema = data.get("schema") if isinstance(data, dict) else None
-    if schema not in (1, UNIT_SCHEMA) or not isinstance(rows, list):
+    if schema in (1, 2):
+        raise InvalidValueError(f"unit file {path} is an older doffsim's (schema {schema}, "
+                                f"without lambda_setup and success; this one writes "
+                                f"{UNIT_SCHEMA})")
+    if schema != UNIT_SCHEMA or not isinstance(rows, list):
         raise InvalidValueError(f"unit file {path} is not a doffsim study unit (schema "
                                 f"{UNIT_SCHEMA}, rows with the columns of scores.csv)")
-    read = StudyRow.from_csv_cells if schema == 1 else StudyRow.from_record
-    out = [read(r, f"unit file {path}, row {k}") for k, r in enumerate(rows)]
+    out = [StudyRow.from_record(r, f"unit file {path}, row {k}") for k, r in enumerate(rows)]
     if task is not None and subject is not None:
         check_unit_rows(out, task, subject, f"unit file {path}")
     return out
@@ -308,7 +349,7 @@ def check_unit_rows(rows: Sequence[StudyRow], task: str, subject: str, where: st
         same = assisted == chosen.as_assisted()
     if not same:
         raise InvalidValueError(f"{where}: the assisted row is not the variant the study "
-                                "compares (the lower λ among the feasible safe removals)")
+                                "compares (the lower λ among the successful trials)")
 
 
 def format_scores(rows: Sequence[StudyRow]) -> str:

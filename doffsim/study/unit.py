@@ -3,35 +3,27 @@
 :func:`run_unit` makes the run's :class:`~doffsim.context.RunContext`,
 generates the subject's unassisted demonstration, scores it, processes it,
 plans both assisted variants of its first manipulation segment (the
-item's removal; later segments would start from its end state) and
-returns the rows of ``scores.csv``: unassisted, each variant, and the
-compared ``assisted`` one (:func:`doffsim.study.rows.choose_assisted`).
+item's removal; later segments would start from its end state), each
+executed as the whole assisted procedure (the person's own steps, then the
+robot's segment) and returns the rows of ``scores.csv``: unassisted, each
+variant, and the compared ``assisted`` one
+(:func:`doffsim.study.rows.choose_assisted`). Every row is scored over
+the same span (:mod:`doffsim.study.scope`).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from doffsim.context import RunContext, context_or_new
+from doffsim.context import RunContext
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import simulated_subjects
-from doffsim.demo.types import Demonstration
-from doffsim.evaluate import score_motion
-from doffsim.plan.scores import Scores
 from doffsim.planner import PlannerSettings, plan_segment
-from doffsim.ppe.state import ON_BODY
 from doffsim.process.processed import process_demonstration
 from doffsim.study.config import NO_SUPPORT, StudyConfig
 from doffsim.study.recordings import record_demonstration, record_execution, write_video
 from doffsim.study.rows import StudyRow, choose_assisted
-
-
-def unassisted_scores(demo: Demonstration, eps_d: float, eps_e: float,
-                      context: RunContext | None = None) -> Scores:
-    """λ, E_REBA, E_RULA and the duration of a demonstration, in its own scene."""
-    model, handle = context_or_new(context).scene(demo.subject.anthropometry, demo.stance,
-                                                  ppe=demo.task)
-    return score_motion(model, handle, demo.times, demo.full_qpos(), eps_d, eps_e)
+from doffsim.study.scope import score_demonstration, score_procedure
 
 
 def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None,
@@ -54,10 +46,9 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
     subject = simulated_subjects(config.subjects, config.seed)[index]
     name = subject.name
     demo = generate_demonstration(task, subject, context=context)
-    off = not bool(demo.ppe_state[ON_BODY][-1]) if ON_BODY in demo.ppe_state else None
     rows = [StudyRow.scored(task, name, "unassisted", "",
-                            unassisted_scores(demo, config.eps_d, config.eps_e, context),
-                            feasible=True, off_body=off, safe=True, stance=demo.stance)]
+                            score_demonstration(demo, config.eps_d, config.eps_e, context),
+                            feasible=True, stance=demo.stance)]
     variants = tuple(v for v in ("transfer", "support")
                      if not (v == "support" and task in NO_SUPPORT))
     settings = PlannerSettings(variants=variants, population=config.population,
@@ -93,9 +84,9 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
                                  note=notes.get(variant, "no plan")))
         else:
             plan, execution = best[variant]
+            trial = score_procedure(execution, config.eps_d, config.eps_e)
             rows.append(StudyRow.scored(
-                task, name, condition, variant, plan.scores, feasible=plan.feasible,
-                off_body=execution.off_body, safe=plan.safe,
+                task, name, condition, variant, trial, plan.scores, feasible=plan.feasible,
                 robot_penetration=execution.robot_penetration, stance=plan.stance,
                 note=notes.get(variant, "")))
     chosen = choose_assisted(rows[1:])

@@ -77,10 +77,10 @@ def demonstration_clip(demo: Demonstration, label: str = "unassisted",
 
 
 def execution_clip(execution: Execution, label: str) -> Clip:
-    """An executed plan (the plan's frames, without the settling tail)."""
+    """An executed plan (the person's own steps and the plan's frames, without the settling)."""
     require("execution", execution, Execution, "Execution (from execute_plan)")
-    n = execution.plan_frames
-    return Clip(execution.model, np.asarray(execution.times[:n]), execution.qpos[:n], label,
+    span = execution.procedure_span
+    return Clip(execution.model, np.asarray(execution.times[span]), execution.qpos[span], label,
                 _lookat(execution.plan.stance))
 
 

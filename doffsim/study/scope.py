@@ -1,0 +1,154 @@
+"""What both conditions are scored over, and whether a trial succeeded (issue 20).
+
+The unassisted and the assisted conditions are scored over the same span
+of the procedure: from the first frame with the item worn to the frame
+where it is let go of in a bin, off the person. For a demonstration that
+is the last release of the item by a hand; for an assisted execution
+(:class:`~doffsim.execute.execution.Execution`) the person's own steps come
+first (the coverall's unzipping) and the span ends at the robot's last
+release. λ, E_REBA, E_RULA and the duration are taken over it, and
+``lambda_setup``, the part of λ from the person's own steps, over the
+execution's lead frames (λ is a sum over frames, so the two parts add up).
+
+A trial *succeeds* when the item came off the person, reached the bin and
+no contact force exceeded its ISO/TS 15066 limit. "In the bin": the item's
+root body ends inside the bin's footprint (:data:`BIN_MARGIN` beyond its
+walls: a garment overhangs) and below its rim plus the margin.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from doffsim.context import RunContext, context_or_new
+from doffsim.demo.types import Demonstration
+from doffsim.evaluate import score_motion
+from doffsim.execute.execution import Execution
+from doffsim.plan.scores import Scores
+from doffsim.ppe.state import ON_BODY
+from doffsim.scene.build import BIN_SIZE, PERSON_BIN_CENTRE, ROBOT_BIN_CENTRE
+from doffsim.stance import Stance, stance_to_world
+
+#: How far beyond a bin's walls and rim the item's root may end and count as
+#: in it [m] (a doffsim choice: a hood's or a coverall's root sits in the
+#: bin while its cape or legs hang over the rim).
+BIN_MARGIN = 0.15
+
+
+@dataclass(frozen=True)
+class TrialScores:
+    """One trial scored over the compared span.
+
+    Attributes:
+        scores: λ [m·frame], E_REBA, E_RULA [score·s] and the duration [s]
+            over the span (no MS or S: those are the plan's).
+        lambda_setup: The part of λ from the person's own steps before the
+            robot's segment [m·frame]; None for an unassisted trial.
+        first: The span's first frame (the item worn).
+        last: Its last frame (the item let go of), inclusive.
+        off_body: The item ended off the person.
+        in_bin: The item ended in the bin it was put into.
+        safe: No contact force over an ISO/TS 15066 limit (an unassisted
+            trial has no robot: True).
+    """
+
+    scores: Scores
+    lambda_setup: float | None
+    first: int
+    last: int
+    off_body: bool
+    in_bin: bool
+    safe: bool
+
+    @property
+    def success(self) -> bool:
+        """The item came off, reached the bin, and nothing pressed too hard."""
+        return self.off_body and self.in_bin and self.safe
+
+
+def in_bin(position: np.ndarray, T_world_bin: np.ndarray) -> bool:
+    """Whether a world position [m] lies in a bin (within :data:`BIN_MARGIN`)."""
+    local = np.linalg.inv(T_world_bin) @ np.append(np.asarray(position, float), 1.0)
+    half = 0.5 * np.asarray(BIN_SIZE[:2]) + BIN_MARGIN
+    return bool(np.all(np.abs(local[:2]) <= half) and local[2] <= BIN_SIZE[2] + BIN_MARGIN)
+
+
+def person_bin(stance: Stance) -> np.ndarray:
+    """The person's bin's floor frame in the world (4, 4)."""
+    T = np.eye(4)
+    T[:3, 3] = PERSON_BIN_CENTRE
+    return stance_to_world(stance) @ T
+
+
+def robot_bin() -> np.ndarray:
+    """The robot's bin's floor frame in the world (4, 4)."""
+    T = np.eye(4)
+    T[:3, 3] = ROBOT_BIN_CENTRE
+    return T
+
+
+def _release_frame(times: np.ndarray, release_times: list[float], last: int) -> int:
+    """The frame at or just after the last release (``last`` without one)."""
+    if not release_times:
+        return last
+    k = int(np.searchsorted(times, max(release_times) - 1e-9))
+    return min(k, last)
+
+
+def demonstration_span(demo: Demonstration) -> tuple[int, int]:
+    """First frame with the item worn, and the frame of its last release by a hand."""
+    n = demo.n_frames
+    worn = np.asarray(demo.ppe_state.get(ON_BODY, np.ones(n, bool)), dtype=bool)
+    first = int(np.argmax(worn)) if worn.any() else 0
+    releases = [e.time for e in demo.grasp_events if e.action == "release"]
+    last = _release_frame(np.asarray(demo.times), releases, n - 1)
+    return first, max(last, first)
+
+
+def score_demonstration(demo: Demonstration, eps_d: float, eps_e: float,
+                        context: RunContext | None = None) -> TrialScores:
+    """An unassisted demonstration over its compared span, in its own scene."""
+    model, handle = context_or_new(context).scene(demo.subject.anthropometry, demo.stance,
+                                                  ppe=demo.task)
+    first, last = demonstration_span(demo)
+    frames = slice(first, last + 1)
+    scores = score_motion(model, handle, np.asarray(demo.times)[frames],
+                          demo.full_qpos()[frames], eps_d, eps_e)
+    worn = demo.ppe_state.get(ON_BODY)
+    off = not bool(np.asarray(worn)[-1]) if worn is not None else False
+    root = np.asarray(demo.part_poses)[-1, 0, :3, 3]
+    return TrialScores(scores, None, first, last, off, in_bin(root, person_bin(demo.stance)),
+                       True)
+
+
+def execution_span(execution: Execution) -> tuple[int, int]:
+    """Frame 0 (the item worn) and the frame of the robot's last release."""
+    plan = execution.plan
+    releases = [e.time for e in plan.events
+                if e.grasper.startswith("robot/") and e.action == "release"]
+    span = execution.plan_span
+    last = span.start + _release_frame(np.asarray(plan.times), releases, plan.times.size - 1)
+    return 0, min(last, span.stop - 1)
+
+
+def score_procedure(execution: Execution, eps_d: float, eps_e: float) -> TrialScores:
+    """An assisted execution over its compared span: the person's own steps and the plan."""
+    first, last = execution_span(execution)
+    model, handle = execution.model, execution.handle
+    frames = slice(first, last + 1)
+    scores = score_motion(model, handle, execution.times[frames], execution.qpos[frames],
+                          eps_d, eps_e)
+    lead = execution.lead_frames
+    lambda_setup = 0.0
+    if lead:
+        lambda_setup = score_motion(model, handle, execution.times[:lead],
+                                    execution.qpos[:lead], eps_d, eps_e).hands_to_face
+    data = mujoco.MjData(model)
+    data.qpos[:] = execution.qpos[-1]
+    mujoco.mj_kinematics(model, data)
+    root = data.xpos[handle.ppe_item.bodies[0]]
+    return TrialScores(scores, lambda_setup, first, last, execution.off_body,
+                       in_bin(root, robot_bin()), bool(execution.safety.safe))
