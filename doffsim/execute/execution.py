@@ -213,35 +213,47 @@ class _PlanRunner:
             if mask.any():
                 self.penetration = max(self.penetration, float(-data.contact.dist[:n][mask].min()))
 
+    def follow(self, times: np.ndarray, targets, events, shift: float,
+               out_times: list, out_qpos: list) -> None:
+        """Servos from frame to frame, each frame recorded on the execution's clock.
+
+        ``targets(k, w)`` gives the (human, robot) servo targets a fraction
+        ``w`` of the way from frame ``k`` to ``k + 1``; ``events(t)`` runs
+        after every step (``t`` on ``times``' clock); ``shift`` maps that
+        clock to the execution's.
+        """
+        data, dt = self.data, self.model.opt.timestep
+        events(times[0])
+        out_times.append(times[0] + shift)
+        out_qpos.append(data.qpos.copy())
+        self._frame_done()
+        for k in range(times.size - 1):
+            span = times[k + 1] - times[k]
+            steps = max(round(span / dt), 1)
+            for s in range(1, steps + 1):
+                w = s / steps
+                self.servos.set(data, *targets(k, w))
+                self.step()
+                events(times[k] + w * span)
+            out_times.append(times[k + 1] + shift)
+            out_qpos.append(data.qpos.copy())
+            self._frame_done()
+
     def person_steps(self, times: list[float], qpos: list[np.ndarray]) -> None:
         """The person's own steps, the robot at home: frames recorded into ``times``/``qpos``."""
-        steps, model, data = self.before, self.model, self.data
+        steps, data = self.before, self.data
         _, robot = self._home()
-        dt = model.opt.timestep
         pending = sorted(steps.events, key=lambda e: e.time)
         ties = list(steps.tie_releases)
+        q = steps.human_qpos
 
         def events(t: float) -> None:
             while ties and ties[0].time <= t + 1e-9:
                 data.eq_active[self._tie_eqs[ties.pop(0).tie]] = 0
             self.apply_events(t, pending)
 
-        events(steps.times[0])
-        times.append(float(steps.times[0]))
-        qpos.append(data.qpos.copy())
-        self._frame_done()
-        for k in range(steps.times.size - 1):
-            span = steps.times[k + 1] - steps.times[k]
-            n = max(round(span / dt), 1)
-            for s in range(1, n + 1):
-                w = s / n
-                self.servos.set(data, (1 - w) * steps.human_qpos[k] + w * steps.human_qpos[k + 1],
-                                robot)
-                self.step()
-                events(steps.times[k] + w * span)
-            times.append(float(steps.times[k + 1]))
-            qpos.append(data.qpos.copy())
-            self._frame_done()
+        self.follow(steps.times, lambda k, w: ((1 - w) * q[k] + w * q[k + 1], robot), events,
+                    0.0, times, qpos)
         events(np.inf)  # anything left (a release at the last instant)
 
     def pre_roll(self) -> None:
@@ -277,35 +289,23 @@ class _PlanRunner:
     def run(self) -> Execution:
         plan, model, data = self.plan, self.model, self.data
         times, qpos = [], []
+        frame = float(np.median(np.diff(plan.times)))
         shift = 0.0  # plan clock -> execution clock
         if self.before is not None:
             self.person_steps(times, qpos)
-            frame = float(np.median(np.diff(plan.times))) if plan.times.size > 1 else 0.02
             shift = times[-1] + frame - plan.times[0]
         lead = len(times)
         self.pre_roll()
         if self.before is None:
             data.time = 0.0  # the plan's clock
         pending = sorted(plan.events, key=lambda e: e.time)
-        dt = model.opt.timestep
-        self.apply_events(plan.times[0], pending)
-        times.append(plan.times[0] + shift)
-        qpos.append(data.qpos.copy())
-        self._frame_done()
-        for k in range(plan.times.size - 1):
-            span = plan.times[k + 1] - plan.times[k]
-            steps = max(round(span / dt), 1)
-            for s in range(1, steps + 1):
-                w = s / steps
-                self.servos.set(data, (1 - w) * plan.human_qpos[k] + w * plan.human_qpos[k + 1],
-                                (1 - w) * plan.robot_qpos[k] + w * plan.robot_qpos[k + 1])
-                self.step()
-                self.apply_events(plan.times[k] + w * span, pending)
-            times.append(plan.times[k + 1] + shift)
-            qpos.append(data.qpos.copy())
-            self._frame_done()
+        human, robot = plan.human_qpos, plan.robot_qpos
+        self.follow(plan.times,
+                    lambda k, w: ((1 - w) * human[k] + w * human[k + 1],
+                                  (1 - w) * robot[k] + w * robot[k + 1]),
+                    lambda t: self.apply_events(t, pending), shift, times, qpos)
         plan_frames = len(times) - lead
-        frame = float(np.median(np.diff(plan.times)))
+        dt = model.opt.timestep
         per_frame = max(round(frame / dt), 1)
         for k in range(1, round(SETTLE / frame) + 1):
             for _ in range(per_frame):

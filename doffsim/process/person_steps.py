@@ -26,7 +26,6 @@ from typing import NamedTuple
 import numpy as np
 
 from doffsim.demo.types import Demonstration
-from doffsim.human import names
 from doffsim.ppe.state import TIE_RELEASED_PREFIX
 from doffsim.scene.grasp import GraspEvent
 from doffsim.segment import Segment
@@ -79,21 +78,6 @@ class PersonSteps:
         return tuple(sorted(r.tie for r in self.tie_releases))
 
 
-def _joints(demo: Demonstration) -> np.ndarray:
-    """The demonstration's joints in :data:`names.JOINTS` order (missing joints 0), (n, 28)."""
-    index = {name: k for k, name in enumerate(demo.joint_names)}
-    q = np.asarray(demo.human_qpos, dtype=np.float64)
-    out = np.zeros((q.shape[0], len(names.JOINTS)))
-    for j, name in enumerate(names.JOINTS):
-        if name in index:
-            out[:, j] = q[:, index[name]]
-    return out
-
-
-def _minimum_jerk(tau: np.ndarray) -> np.ndarray:
-    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-
-
 def person_steps(demo: Demonstration, segment: Segment) -> PersonSteps | None:
     """The person's own steps before ``segment``: the frames that opened its ties, and back.
 
@@ -116,10 +100,11 @@ def person_steps(demo: Demonstration, segment: Segment) -> PersonSteps | None:
         return None
     last = max(released.values())
     times = np.asarray(demo.times, dtype=np.float64)
-    q = _joints(demo)
+    q = demo.full_qpos()
     period = float(np.median(np.diff(times)))
     ticks = max(1, round(RETURN_SECONDS / period))
-    tau = _minimum_jerk(np.arange(1, ticks + 1) / ticks)[:, None]
+    tau = np.arange(1, ticks + 1) / ticks
+    tau = (tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2))[:, None]  # minimum jerk, vectorised
     back = q[last] + tau * (q[0] - q[last])
     t0 = times[0]
     step_times = np.concatenate([times[: last + 1] - t0,

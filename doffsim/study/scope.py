@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from doffsim import geometry
 from doffsim.context import RunContext, context_or_new
 from doffsim.demo.types import Demonstration
 from doffsim.evaluate import score_motion
@@ -71,7 +72,7 @@ class TrialScores:
 
 def in_bin(position: np.ndarray, T_world_bin: np.ndarray) -> bool:
     """Whether a world position [m] lies in a bin (within :data:`BIN_MARGIN`)."""
-    local = np.linalg.inv(T_world_bin) @ np.append(np.asarray(position, float), 1.0)
+    local = geometry.inverse(T_world_bin) @ np.append(np.asarray(position, float), 1.0)
     half = 0.5 * np.asarray(BIN_SIZE[:2]) + BIN_MARGIN
     return bool(np.all(np.abs(local[:2]) <= half) and local[2] <= BIN_SIZE[2] + BIN_MARGIN)
 
