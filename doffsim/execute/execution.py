@@ -81,7 +81,6 @@ class Execution:
         warnings: MuJoCo warnings (name -> count); none is expected.
         lead_frames: Frames of the person's own steps before the plan's
             first frame (0 without them); ``times`` starts at the first.
-        person_steps: Those steps, or None.
     """
 
     plan: Plan
@@ -98,7 +97,6 @@ class Execution:
     released_ties: tuple[str, ...] = ()
     warnings: Mapping[str, int] = field(default_factory=lambda: FrozenMap({}))
     lead_frames: int = 0
-    person_steps: PersonSteps | None = None
 
     @property
     def off_body(self) -> bool:
@@ -320,7 +318,7 @@ class _PlanRunner:
             final=ppe_state(model, data, self.handle), safety=self.safety.report(),
             robot_penetration=self.penetration, grasp_failures=tuple(self.failures),
             released_ties=tuple(self.released), warnings=FrozenMap(warning_counts(data)),
-            lead_frames=lead, person_steps=self.before,
+            lead_frames=lead,
         )
 
 

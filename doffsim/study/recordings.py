@@ -70,10 +70,10 @@ def record_execution(path: Path, execution: Execution, plan: Plan, eps_d: float)
         events = [e for e in plan.events if e.grasper == grasper]
         markers[f"events/{grasper.replace('/', '_')}"] = (
             [e.time + shift for e in events], [f"{e.action} {e.site}" for e in events])
-    phases = ([float(execution.times[0])], ["person's own steps"]) if execution.lead_frames else (
-        [], [])
-    markers["phases"] = (phases[0] + [float(execution.plan_times[0])],
-                         phases[1] + [f"robot's segment ({plan.variant})"])
+    starts = {float(execution.plan_times[0]): f"robot's segment ({plan.variant})"}
+    if execution.lead_frames:
+        starts = {float(execution.times[0]): "person's own steps", **starts}
+    markers["phases"] = (list(starts), list(starts.values()))
     span = execution.procedure_span
     record_condition(path, execution.model, execution.handle, execution.times[span],
                      execution.qpos[span], eps_d=eps_d, markers=markers, stance=plan.stance)

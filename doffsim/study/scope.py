@@ -8,7 +8,8 @@ is the last release of the item by a hand; for an assisted execution
 first (the coverall's unzipping) and the span ends at the robot's last
 release. λ, E_REBA, E_RULA and the duration are taken over it, and
 ``lambda_setup``, the part of λ from the person's own steps, over the
-execution's lead frames (λ is a sum over frames, so the two parts add up).
+execution's lead frames (λ is a sum over frames, so the two parts add up
+to within the resampling to λ's frame rate).
 
 A trial *succeeds* when the item came off the person, reached the bin and
 no contact force exceeded its ISO/TS 15066 limit. "In the bin": the item's
@@ -28,6 +29,7 @@ from doffsim.context import RunContext, context_or_new
 from doffsim.demo.types import Demonstration
 from doffsim.evaluate import score_motion
 from doffsim.execute.execution import Execution
+from doffsim.metrics.scene_metrics import hands_to_face_from_trajectory
 from doffsim.plan.scores import Scores
 from doffsim.ppe.state import ON_BODY
 from doffsim.scene.build import BIN_SIZE, PERSON_BIN_CENTRE, ROBOT_BIN_CENTRE
@@ -145,8 +147,8 @@ def score_procedure(execution: Execution, eps_d: float, eps_e: float) -> TrialSc
     lead = execution.lead_frames
     lambda_setup = 0.0
     if lead:
-        lambda_setup = score_motion(model, handle, execution.times[:lead],
-                                    execution.qpos[:lead], eps_d, eps_e).hands_to_face
+        lambda_setup = hands_to_face_from_trajectory(model, handle, execution.times[:lead],
+                                                     execution.qpos[:lead], eps_d=eps_d)
     data = mujoco.MjData(model)
     data.qpos[:] = execution.qpos[-1]
     mujoco.mj_kinematics(model, data)
