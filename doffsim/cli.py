@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
+from doffsim.context import RunContext
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.io import load_demonstration, save_demonstration
 from doffsim.demo.subjects import subject_from_name
@@ -38,6 +39,7 @@ from doffsim.planner import (
 )
 from doffsim.ppe import PPE_ITEMS
 from doffsim.ppe.state import ON_BODY, ppe_state
+from doffsim.process.setup import plan_setup
 from doffsim.robot.baxter import check_tools
 from doffsim.robot.meshes import convert_baxter_meshes
 from doffsim.robot.names import ARMS, TOOLS
@@ -46,6 +48,7 @@ from doffsim.scene.names import BIN_PREFIX, HUMAN_PREFIX, PPE_PREFIX
 from doffsim.scene.simulate import step_checked
 from doffsim.segment import segment_demonstration
 from doffsim.study import StudyConfig, read_scores, run_study
+from doffsim.study.recordings import execution_markers
 from doffsim.study.report import summary_lines
 from doffsim.viz.plots import plot_cost_history, plot_stance_grid
 from doffsim.viz.record import record_scene
@@ -246,7 +249,10 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     if args.rrd is not None:
         check_writable(args.rrd, "recording (--rrd)")
     plan = load_plan(args.plan)
-    execution = execute_plan(plan)
+    context = RunContext()
+    model, handle = context.scene(plan.subject.anthropometry, plan.stance, ppe=plan.task,
+                                  tools=dict(plan.tools))
+    execution = execute_plan(plan, context=context, setup=plan_setup(plan.task, model, handle))
     scored = evaluated(plan, execution)
     print(candidate_table([scored]))
     checks = ", ".join(f"{k} {v:.4g}" for k, v in checks_to_numbers(scored.checks).items())
@@ -256,14 +262,9 @@ def _cmd_replay(args: argparse.Namespace) -> int:
           f"tool speed near head {execution.safety.max_tool_speed_near_head:.3f} m/s, "
           f"unsafe regions: {', '.join(unsafe) or 'none'}")
     if args.rrd is not None:
-        markers = {}
-        for grasper in sorted({e.grasper for e in plan.events}):
-            events = [e for e in plan.events if e.grasper == grasper]
-            markers[f"events/{grasper.replace('/', '_')}"] = (
-                [e.time for e in events], [f"{e.action} {e.site}" for e in events])
         record_scene(execution.model, args.rrd, execution.times, execution.qpos,
                      series={"safety/contact_force": execution.contact_force},
-                     markers=markers, stance=plan.stance)
+                     markers=execution_markers(execution), stance=plan.stance)
         print(f"wrote {args.rrd}")
     return 0 if execution.off_body else 1
 

@@ -76,12 +76,15 @@ def score_execution(execution: Execution, eps_d: float = DEFAULT_EPS_D,
                     eps_e: float = DEFAULT_EPS_E) -> Scores:
     """The scores of an executed plan, over the plan's frames (not the settling after).
 
-    λ and E are the person's; MS sums the manipulability of the arms the plan
-    uses (the right arm if it names none).
+    The frames of a set-up step inside the plan (the person bringing the
+    part to the waiting tools, the hand-over) count: they are part of what
+    the plan asks of the person. λ and E are the person's; MS sums the
+    manipulability of the arms the plan uses (the right arm if it names none).
     """
     require("execution", execution, Execution)
-    return score_motion(execution.model, execution.handle, execution.plan_times,
-                        execution.plan_qpos, eps_d,
+    span = execution.plan_span
+    return score_motion(execution.model, execution.handle, execution.times[span],
+                        execution.qpos[span], eps_d,
                         eps_e, arms=execution.plan.arms or ("right",))
 
 

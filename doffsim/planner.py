@@ -207,7 +207,7 @@ def _plan_variant(processed: ProcessedSegment, segment: int, settings: PlannerSe
                                   context=context)
         plan = pipeline.plan(solution, segment=segment, context=context)
         execution = execute_plan(plan, style_noise=settings.style_noise, context=context,
-                                 before=processed.person_steps)
+                                 before=processed.person_steps, setup=processed.setup)
         candidate = evaluated(plan, execution, settings.eps_d, settings.eps_e)
     except DoffsimError as exc:
         return _VariantResult(setup, solution, failure=str(exc))

@@ -27,6 +27,7 @@ from doffsim.pipelines.common import BIN_DROP, GRASP_GAP
 from doffsim.pipelines.support_cost import WEIGHTS
 from doffsim.pipelines.support_robot import RobotPlan, least_intruding
 from doffsim.process.processed import process_demonstration
+from doffsim.process.setup import present_in_data
 from doffsim.scene.build import build_scene
 from doffsim.scene.names import HUMAN_PREFIX
 from doffsim.scene.tasks import TASK_TOOLS
@@ -62,7 +63,7 @@ def solved(built):
     setup = built[2]
     solution = support.solve_support(setup, seed=0, **SOLVE)
     plan = support.support_plan(solution)
-    execution = execute_plan(plan)
+    execution = execute_plan(plan, setup=built[1].setup)
     return solution, plan, execution, evaluated(plan, execution)
 
 
@@ -96,7 +97,9 @@ def test_build_is_inspectable_without_solving(built):
     T_head[:3, :3], T_head[:3, 3] = data.xmat[head].reshape(3, 3), data.xpos[head]
     assert geometry.pose_error(T_head, setup.T_world_body_target[0]) < 1e-3
     assert geometry.pose_error(T_head, setup.T_world_body_target[-1]) > 0.05
-    # The robot's tool holds the part at its grasp site, GRASP_GAP short.
+    # The robot's tool holds the part at its grasp site, GRASP_GAP short,
+    # where the person's set-up step presents it.
+    present_in_data(model, data, processed.setup)
     ik = ArmIK(TASK_TOOLS[demo.task])
     site = handle.ppe_item.grasp_sites[setup.sites["right"]]
     tool = ik.tool_pose("right", setup.q_robot_hold[7:])
@@ -209,7 +212,13 @@ def test_replaying_the_plan_removes_the_item(solved):
     for name in ("effort_reba", "effort_rula", "hands_to_face", "manipulability", "score"):
         assert np.isfinite(getattr(scored.scores, name))
     assert scored.scores.manipulability > 0
-    assert scored.scores.duration == pytest.approx(plan.duration)
+    # The plan's time and the set-up step's (the clock stops while the person
+    # brings the part to the waiting tool, and while they withdraw).
+    first, end = execution.setup_frames
+    setup_time = execution.times[end - 1] - execution.times[first]
+    inserted = execution.plan_times[-1] - execution.plan_times[0] - plan.duration
+    assert 0.0 < inserted <= setup_time + 0.021
+    assert scored.scores.duration == pytest.approx(plan.duration + inserted)
 
 
 def test_same_seed_gives_the_same_plan(built, solved):
@@ -230,8 +239,9 @@ def test_a_given_stance_skips_the_search(built):
     demo, processed, _ = built
     if demo.task != "goggles":
         pytest.skip("one item is enough")
-    setup = support.build_support(processed, stance=Stance(0.85, 0.05, math.pi))
-    assert setup.stance == Stance(0.85, 0.05, math.pi)
+    # (0.95 m: the person presents the goggles 4 cm toward the robot first.)
+    setup = support.build_support(processed, stance=Stance(0.95, 0.05, math.pi))
+    assert setup.stance == Stance(0.95, 0.05, math.pi)
     assert setup.stance_search is None and setup.stances_tried == (setup.stance,)
     assert setup.feasible
     # 5 cm closer, the robot's forearm sweeps through the person's arm on its

@@ -15,6 +15,8 @@ from doffsim.evaluate import evaluated
 from doffsim.execute.execution import execute_plan
 from doffsim.execute.safety import REGIONS
 from doffsim.ik.stance_grid import StanceGrid
+from doffsim.metrics.hands_to_face import DEFAULT_EPS_D
+from doffsim.metrics.scene_metrics import hands_to_face_from_trajectory
 from doffsim.pipelines.approach import PathCheck
 from doffsim.pipelines.common import JOINT_SPEED_LIMITS
 from doffsim.pipelines.retime import TOOL_SPEED
@@ -42,7 +44,7 @@ def goggles():
     setup = build_transfer(processed, grid=GRID)
     solution = solve_transfer(setup, seed=0, **SOLVE)
     plan = transfer_plan(solution)
-    execution = execute_plan(plan)
+    execution = execute_plan(plan, setup=processed.setup)
     return setup, solution, plan, execution
 
 
@@ -147,9 +149,20 @@ def test_executed_plan_is_scored_with_a_safety_report(goggles):
     assert plan.safe and not plan.off_body and plan.score == math.inf  # before execution
     scored = evaluated(plan, execution)
     assert scored.scores.manipulability > 0 and scored.score == scored.scores.score
-    assert scored.scores.duration == pytest.approx(plan.duration)
-    # The person stands still with their hands down: no hand near the face.
-    assert scored.scores.hands_to_face == 0.0
+    # The plan's time and the set-up step's inside it (the clock stops while
+    # the person brings the goggles to the waiting cup and withdraws).
+    inserted = execution.plan_times[-1] - execution.plan_times[0] - plan.duration
+    assert inserted > 0.0
+    assert scored.scores.duration == pytest.approx(plan.duration + inserted)
+    # λ comes from the set-up alone: the hand holds the goggles out to the
+    # cup; before and after it the person stands with the hands down.
+    first, end = execution.setup_frames
+    lam = [hands_to_face_from_trajectory(execution.model, execution.handle, execution.times[s],
+                                         execution.qpos[s], eps_d=DEFAULT_EPS_D)
+           for s in (slice(0, first + 1), slice(first, end), execution.plan_span)]
+    assert lam[0] == 0.0 and lam[1] > 0.0
+    assert scored.scores.hands_to_face == pytest.approx(lam[2])
+    assert lam[2] == pytest.approx(lam[1], rel=0.05)  # resampled to λ's rate (eq. 4.1)
     assert scored.safety is execution.safety
     assert set(scored.safety.min_clearance) == set(scored.safety.peak_force) == set(REGIONS)
     assert scored.checks.off_body and scored.off_body

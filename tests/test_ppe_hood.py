@@ -206,7 +206,8 @@ def test_builds_a_hood_fitted_to_the_subject(worn):
     item = handle.ppe_item
     assert model.body(item.bodies[0]).name == "ppe/hood"
     assert {model.body(b).name for b in item.bodies} == {"ppe/hood", f"ppe/{CAPE}"}
-    assert set(item.grasp_sites) == {"crown", "fringe_left", "fringe_right"}
+    assert set(item.grasp_sites) == {"crown", "fringe_left", "fringe_right", "hem_left",
+                                     "hem_right"}
     assert set(item.joints) == {SLACK, BALL} and not item.ties
     # 40-80 g (the typical range).
     mass = sum(model.body_mass[b] for b in item.bodies)

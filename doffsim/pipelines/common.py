@@ -15,6 +15,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from doffsim import geometry
 from doffsim.context import RunContext
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.ik.arm import JOINT_SPEEDS, ArmIK
@@ -166,3 +167,26 @@ def pair_path(ik: ArmIK, arms: tuple[str, ...], lead_targets: np.ndarray,
         for a in arms:
             out[a].append(q[a])
     return {a: np.array(v) for a, v in out.items()}, worst
+
+
+def start_from(T_body_part: np.ndarray, T_body_part_start: np.ndarray) -> np.ndarray:
+    """A part path (n, 4, 4) moved to begin at another pose, the move fading out along it.
+
+    Frame k is premultiplied (in the body frame) by the correction that takes
+    the path's first pose to ``T_body_part_start``, scaled by 1 - k/(n-1)
+    along its SE(3) log (rotation and translation separately): the path
+    starts exactly there and ends where it ended.
+
+    A hood's cape hangs from the head joint and rests on the shoulders: when
+    the person has bent the neck before taking it, it sits 0.18 rad further
+    round the head than on the still person the robot works on, 4 cm at the
+    fringe the grippers take.
+    """
+    n = T_body_part.shape[0]
+    C = T_body_part_start @ geometry.inverse(T_body_part[0])
+    omega = geometry.rotation_log(C[:3, :3])
+    w = 1.0 - np.arange(n) / max(n - 1, 1)
+    fade = np.tile(np.eye(4), (n, 1, 1))
+    fade[:, :3, :3] = geometry.rotation_exp(w[:, None] * omega)
+    fade[:, :3, 3] = w[:, None] * C[:3, 3]
+    return fade @ T_body_part

@@ -26,6 +26,7 @@ from doffsim import geometry
 from doffsim.context import RunContext, context_or_new
 from doffsim.errors import InvalidValueError
 from doffsim.pipelines.capsules import Capsules, geom_capsules
+from doffsim.process.setup import SetupStep, present_in_data
 from doffsim.robot import names as robot_names
 from doffsim.scene.build import build_scene_spec
 from doffsim.scene.grasp import grasp
@@ -240,6 +241,7 @@ def build_planning_model(
     q_human0: np.ndarray,
     moving: str,
     context: RunContext | None = None,
+    setup: SetupStep | None = None,
 ) -> PlanningModel:
     """Builds the planner's model for one subject, stance and item.
 
@@ -254,6 +256,8 @@ def build_planning_model(
         moving: ``"robot"`` (transfer: the person holds still) or
             ``"human"`` (support: the robot holds the item still).
         context: The run's scenes and fitted item (default a fresh one).
+        setup: The person's set-up step, for support: the held part is
+            frozen where it presents it (``doffsim.process.setup``).
     """
     if moving not in ("robot", "human"):
         raise InvalidValueError(f"moving must be 'robot' or 'human', got {moving!r}")
@@ -267,6 +271,8 @@ def build_planning_model(
         data0.qpos[handle0.arms[arm].qpos] = q
     mujoco.mj_kinematics(model0, data0)
     if moving == "human":  # the held item stays where the robot holds it
+        if setup is not None:
+            present_in_data(model0, data0, setup)
         for arm, site_name in held.items():
             grasp(data0, f"robot/{arm}", site_name, max_distance=0.05)
 

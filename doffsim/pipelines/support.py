@@ -59,6 +59,7 @@ from doffsim.pipelines.common import (
     require_hold,
     robot_columns,
     search_hold_stances,
+    start_from,
 )
 from doffsim.pipelines.planning_model import PlanningModel, build_planning_model
 from doffsim.pipelines.retime import interpolate_rows, joint_retime_indices
@@ -241,9 +242,14 @@ def _check_removal(processed: ProcessedSegment) -> int:
 
 
 def hold_targets(processed: ProcessedSegment, hold: RobotHold) -> dict[str, np.ndarray]:
-    """Arm -> its tool target (1, 4, 4) at the worn item, in the demonstration's stance frame."""
-    T_stance_part0 = (geometry.inverse(stance_to_world(processed.demo_stance))
-                      @ hold.T_world_part_home)
+    """Arm -> its tool target (1, 4, 4) at the item, in the demonstration's stance frame.
+
+    The item as worn, or as the person's set-up step presents it (``processed.setup``).
+    """
+    T_world_part = hold.T_world_part_home
+    if processed.setup is not None:
+        T_world_part = processed.setup.present(T_world_part, processed.T_world_body_rest)
+    T_stance_part0 = geometry.inverse(stance_to_world(processed.demo_stance)) @ T_world_part
     T_part_tool = part_to_tool(hold)
     return {arm: (T_stance_part0 @ T_part_tool[arm])[None] for arm in hold.arms}
 
@@ -252,13 +258,19 @@ def person_motion(processed: ProcessedSegment, hold: RobotHold, cp: int) -> Pers
     """The person's nominal motion out of the item (eq. 5.9 by whole-body IK), retimed.
 
     The support motion in the stance frame is the body where it would be if
-    the part stayed where it is worn at the start; it does not depend on the
-    stance.
+    the part stayed where it is worn at the start (or where the person's
+    set-up step presented it: the demonstrated relative motion started from
+    there, ``doffsim.pipelines.transfer.start_from``); it does not depend on
+    the stance.
     """
     dt = processed.frame_period
     body_ik = BodyIK(processed.subject.anthropometry, processed.body, processed.q_rest)
     q_human0 = body_ik.q0
     T_body_part = hold.T_body_part[: cp + 1]
+    if processed.setup is not None:  # out of the part from where the person presented it
+        T_world_body = processed.T_world_body_rest
+        T_presented = processed.setup.present(hold.T_world_part_home, T_world_body)
+        T_body_part = start_from(T_body_part, geometry.inverse(T_world_body) @ T_presented)
     T_stance_body0 = body_ik.body_pose(q_human0, processed.body)
     T_stance_body = T_stance_body0 @ T_body_part[0] @ geometry.inverse(T_body_part)
     body_ik.configuration.update(q_human0)
@@ -354,7 +366,7 @@ def build_support(
     planning = build_planning_model(
         processed.subject.anthropometry, robot.stance, processed.task, hold.tools, hold.sites,
         {a: robot.q_robot_hold[robot_columns(a)] for a in hold.arms}, motion.q_human0,
-        moving="human", context=context)
+        moving="human", context=context, setup=processed.setup)
     n = motion.q_nominal.shape[0]
     return SupportSetup(
         task=processed.task, subject=processed.subject, stance=robot.stance, tools=hold.tools,

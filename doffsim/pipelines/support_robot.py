@@ -54,6 +54,7 @@ from doffsim.pipelines.departure import (
 )
 from doffsim.pipelines.retime import geodesic_leg, interpolate_rows, joint_retime_indices
 from doffsim.process.processed import ProcessedSegment
+from doffsim.process.setup import present_in_data
 from doffsim.robot import names as robot_names
 from doffsim.scene.handle import descends
 from doffsim.scene.names import PPE_PREFIX
@@ -215,6 +216,7 @@ class RobotPlanner:
         self.ik, self.dt, self.context = context.arm_ik(hold.tools), processed.frame_period, context
         self.q_human0, self.q_human_end = q_human0, q_human_end
         self.carry_ik = CarryIK(self.ik)
+        self.setup = processed.setup
 
     def plan(self, stance: Stance, q_init: Mapping[str, np.ndarray]) -> RobotPlan:
         """The hold, the approach and, if the approach is clear, the carry."""
@@ -224,6 +226,8 @@ class RobotPlanner:
         data = mujoco.MjData(model)
         handle.reset(model, data)
         body = model.body(PPE_PREFIX + self.part).id
+        if self.setup is not None:  # held where the person's set-up step presents it
+            present_in_data(model, data, self.setup)
         T_world_part = geometry.from_pos_mat(data.xpos[body], data.xmat[body])
         item_points = geom_points(model, data, body_geoms(model, {body}))  # [m, world]
         hold_error, q_hold = 0.0, {}

@@ -57,6 +57,7 @@ from doffsim.pipelines.common import (
     require_hold,
     robot_columns,
     search_hold_stances,
+    start_from,
 )
 from doffsim.pipelines.departure import (
     geom_points,
@@ -183,35 +184,13 @@ class RemovalTargets(NamedTuple):
     tools: Mapping[str, np.ndarray]
 
 
-def start_from(T_body_part: np.ndarray, T_body_part_start: np.ndarray) -> np.ndarray:
-    """A part path (n, 4, 4) moved to begin at another pose, the move fading out along it.
-
-    Frame k is premultiplied (in the body frame) by the correction that takes
-    the path's first pose to ``T_body_part_start``, scaled by 1 - k/(n-1)
-    along its SE(3) log (rotation and translation separately): the path
-    starts exactly there and ends where it ended.
-
-    A hood's cape hangs from the head joint and rests on the shoulders: when
-    the person has bent the neck before taking it, it sits 0.18 rad further
-    round the head than on the still person the robot works on, 4 cm at the
-    fringe the grippers take.
-    """
-    n = T_body_part.shape[0]
-    C = T_body_part_start @ geometry.inverse(T_body_part[0])
-    omega = geometry.rotation_log(C[:3, :3])
-    w = 1.0 - np.arange(n) / max(n - 1, 1)
-    fade = np.tile(np.eye(4), (n, 1, 1))
-    fade[:, :3, :3] = geometry.rotation_exp(w[:, None] * omega)
-    fade[:, :3, 3] = w[:, None] * C[:3, 3]
-    return fade @ T_body_part
-
-
 def removal_targets(processed: ProcessedSegment, hold: RobotHold) -> RemovalTargets:
     """The tools' targets over the removal phase, in the demonstration's stance frame.
 
     The person holds their rest posture with the item worn as it was then;
-    the removal starts from there, not from where the part was relative to
-    the body when the demonstrated removal began (:func:`start_from`).
+    the removal starts from there (or from where the person's set-up step
+    presents the part, ``processed.setup``), not from where the part was
+    relative to the body when the demonstrated removal began (:func:`start_from`).
 
     Raises:
         DoffsimError: If the removal phase has fewer than three frames.
@@ -224,7 +203,10 @@ def removal_targets(processed: ProcessedSegment, hold: RobotHold) -> RemovalTarg
     T_part_tool = part_to_tool(hold)
     T_world_body0 = processed.T_world_body_rest
     T_stance_body = geometry.inverse(stance_to_world(processed.demo_stance)) @ T_world_body0
-    T_body_part_worn = geometry.inverse(T_world_body0) @ hold.T_world_part_start
+    T_world_part_start = hold.T_world_part_start
+    if processed.setup is not None:  # the person presents the part to the tools first
+        T_world_part_start = processed.setup.present(T_world_part_start, T_world_body0)
+    T_body_part_worn = geometry.inverse(T_world_body0) @ T_world_part_start
     T_body_part = start_from(hold.T_body_part[: cp + 1], T_body_part_worn)
     tools = {arm: T_stance_body @ T_body_part @ T_part_tool[arm] for arm in hold.arms}
     return RemovalTargets(T_part_tool, T_stance_body, T_body_part, tools)

@@ -24,7 +24,9 @@ direction): ``visor_lip``, on the visor's outer face just above the middle
 of its bottom edge, where the wearer holds the shield up for the robot's
 suction cup (thesis ch. 7: the subject held it "using the bottom lip of the
 shield so that the vacuum gripper has a flat surface"), and
-``headband_back``, the middle of the elastic behind the head, for a hand.
+``headband_back``, the middle of the elastic behind the head, for a hand;
+``visor_edge``, the hand's grip on the bottom lip beside the suction site,
+where the wearer holds the shield up for the robot (the set-up step).
 
 Sizes (typical disposable face shields, UNVERIFIED): a PET visor ~0.5 mm
 thick, ~0.22 m tall from above the brow to well below the chin, ~0.3 m wide
@@ -137,6 +139,9 @@ MASS_STRAP = 0.002  # [kg], the hinge's carrier (UNVERIFIED)
 MASS_BAND = 0.006  # [kg], ~0.35 m of 10 mm elastic (UNVERIFIED)
 #: The suction site above the visor's bottom edge [m]: room for the 40 mm cup.
 LIP_ABOVE_EDGE = 0.025
+#: The hand's grip on the bottom lip: this far round from the middle toward
+#: the wearer's right [rad], clear of the cup's arm (UNVERIFIED).
+EDGE_GRIP_ANGLE = -0.9
 
 
 def visor_radius(depth: np.ndarray, radius: float, height: float, flare: float) -> np.ndarray:
@@ -393,7 +398,30 @@ def _add_visor(spec: mujoco.MjSpec, body, classes: PpeClasses, fitted: Fit) -> I
         xyaxes=[0, 1, 0, float(n_z), 0, -float(n_r)],
         group=4,
     )  # z axis along the visor's inward normal: into the visor
+    _add_edge_grip(body, fitted)
     return _visor_inertia(part, fitted)
+
+
+def _add_edge_grip(body, fitted: Fit) -> None:
+    """The hand's grip on the bottom lip toward the visor's side, on the wearer's right.
+
+    Where the wearer holds the shield for the robot (``visor_edge``): on the
+    bottom edge, :data:`EDGE_GRIP_ANGLE` round from the middle, so that the
+    hand and forearm stay out of the path of the suction cup and its arm,
+    which come to the middle from the front; its z axis points up, into
+    the edge from below (the fingers under the lip).
+    """
+    u = EDGE_GRIP_ANGLE
+    shape = REF_SHAPE
+    depth = shape.height * (1.0 - (1.0 - shape.side_height) * (u / shape.half_angle) ** 2)
+    r = float(visor_radius(depth, shape.radius, shape.height, shape.flare)) * fitted.s_xy
+    body.add_site(
+        name="visor_edge",
+        pos=[r * math.cos(u), r * math.sin(u), fitted.top_z - depth * fitted.s_z],
+        size=[0.005, 0, 0],
+        xyaxes=[-math.sin(u), math.cos(u), 0.0, -math.cos(u), -math.sin(u), 0.0],
+        group=4,
+    )  # z axis up: into the edge from below
 
 
 def _add_brow_pad(spec: mujoco.MjSpec, body, classes: PpeClasses, fitted: Fit) -> Inertia:
@@ -551,7 +579,8 @@ def build_faceshield(
         anchor="head",
         T_anchor_item=pose(fitted.origin),
         joint_qpos=FrozenMap({"strap_pitch": pitch, "strap_length": length}),
-        grasp_sites=FrozenMap({"visor_lip": "suction", "headband_back": "hand"}),
+        grasp_sites=FrozenMap({"visor_lip": "suction", "headband_back": "hand",
+                                "visor_edge": "hand"}),
         strap_joint="strap_length",
         notes=(
             f"visor {REF_SHAPE.height * fitted.s_z:.3f} m tall, {visor[0] * 1000:.0f} g; "

@@ -13,8 +13,10 @@ Model (after the thesis, section 6.0.1, and STACK_NOTES.md):
   it loses contact with the head the spring snaps it back to its lower limit.
 
 Grasp sites: ``strap_back`` (middle of the band, the wearer's grip from
-behind, CDC/WHO) and ``frame_front`` (middle of the lens, for the suction
-cup). Each site's z axis points into the part (the approach direction).
+behind, CDC/WHO), ``frame_front`` (middle of the lens, for the suction
+cup) and ``frame_side`` (the frame's side on the wearer's right, where a
+hand holds the goggles up to the cup in the set-up step). Each site's z
+axis points into the part (the approach direction).
 
 Sizes: lens width = bizygomatic breadth (0.925 head breadth) + 20 mm; lens
 height 55 mm at the mean head height; typical indirect-vent goggles weigh
@@ -45,6 +47,9 @@ REF_RADIUS = 0.09
 REF_HALF_ANGLE = 1.1
 REF_HEIGHT = 0.055
 REF_THICKNESS = 0.003
+#: The set-up grip's angle in from the lens' end [rad] (on the frame beside
+#: the eye, clear of the temple's strap hinge; UNVERIFIED).
+FRAME_GRIP_INSET = 0.3
 #: Mean head height and breadth of the reference head (ANSUR II male) [m].
 REF_HEAD_HEIGHT = 0.2314
 REF_FACE_BREADTH = 0.925 * 0.1543
@@ -147,6 +152,18 @@ def build_goggles(anthropometry: Anthropometry, surface: HumanSurface | None = N
         xyaxes=[0, 1, 0, 0, 0, -1],
         group=4,
     )  # z axis along -x: into the lens
+    # The hand's grip for the set-up step: the frame's lower edge at its side
+    # on the wearer's right, where a hand holds the goggles up to the cup.
+    u = -(REF_HALF_ANGLE - FRAME_GRIP_INSET)
+    radial = np.array([math.cos(u), math.sin(u), 0.0])
+    tangent = np.array([-math.sin(u), math.cos(u), 0.0])
+    body.add_site(
+        name="frame_side",
+        pos=(radius * radial - [0.0, 0.0, 0.5 * height]).tolist(),
+        size=[0.005, 0, 0],
+        xyaxes=[*tangent, *(-radial)],
+        group=4,
+    )  # z axis up: into the frame's lower edge from below
 
     # Strap: hinge on the line through the lens' two ends (the temples).
     temple_x = radius * math.cos(REF_HALF_ANGLE)
@@ -216,6 +233,7 @@ def build_goggles(anthropometry: Anthropometry, surface: HumanSurface | None = N
         anchor="head",
         T_anchor_item=pose(origin),
         joint_qpos=FrozenMap({"strap_pitch": pitch, "strap_length": length}),
-        grasp_sites=FrozenMap({"strap_back": "hand", "frame_front": "suction"}),
+        grasp_sites=FrozenMap({"strap_back": "hand", "frame_front": "suction",
+                                "frame_side": "hand"}),
         strap_joint="strap_length",
     )

@@ -34,7 +34,9 @@ unassisted grip of the CDC N95-option surgical hood, DOFFING_PROTOCOLS.md)
 and ``fringe_left``/``fringe_right`` (the wearer's left and right front of
 the fringe, which the wearer turns up into the robot's grippers, as in the
 thesis' assisted removal: z horizontal toward the wearer, y up, so the
-jaws close on the turned-up hem above and below it).
+jaws close on the turned-up hem above and below it), and ``hem_left``/
+``hem_right`` beside them on the hem, where the wearer's hands hold the
+fringe up into the grippers (the set-up step).
 
 Sizes: the shells are made once at the reference (ANSUR II mean male) head
 and scaled per subject: the dome and collar by the cranium the rays measure
@@ -64,7 +66,8 @@ from doffsim.validation import FrozenMap
 NAME = "hood"
 CAPE = "cape"
 BALL = "cape_ball"
-SITES = FrozenMap({"crown": "hand", "fringe_left": "gripper", "fringe_right": "gripper"})
+SITES = FrozenMap({"crown": "hand", "fringe_left": "gripper", "fringe_right": "gripper",
+                   "hem_left": "hand", "hem_right": "hand"})
 #: Light blue of SMS polypropylene surgical hoods; pads are collision only.
 FABRIC_RGBA = (0.50, 0.68, 0.86, 1.0)
 HEM_RGBA = (0.36, 0.52, 0.72, 1.0)
@@ -126,6 +129,11 @@ CAPE_KNEE = 0.70
 FRINGE_ANGLE = math.radians(40.0)
 FRINGE_HEIGHT = 0.012
 FRINGE_STANDOFF = 0.005
+#: The hands' grips on the hem: this far outboard of each fringe site [m]
+#: (clear of the gripper's jaws) and this far below it (fingers under the
+#: turned-up hem) (UNVERIFIED).
+HEM_GRIP_OUTBOARD = 0.12
+HEM_GRIP_BELOW = 0.02
 #: Dome pads: (polar angle from the top, azimuth from the front) [rad] of the
 #: rays cast at the cranium's centre: the vertex, then front, sides and back
 #: around the crown and near the widest level (which stop the dome sliding
@@ -750,6 +758,17 @@ def _add_cape_edges(cape, classes, scale: np.ndarray, pos: np.ndarray) -> None:
             xyaxes=_site_frame(-horizontal, np.array([0.0, 0.0, 1.0])),
             group=4,
         )
+        # The hand's grip on the hem beside it (the set-up step: the wearer
+        # holds the fringe up into the gripper from under it, outboard of
+        # its jaws).
+        grip = point + np.array([0.0, sign * HEM_GRIP_OUTBOARD, -HEM_GRIP_BELOW])
+        cape.add_site(
+            name=name.replace("fringe", "hem"),
+            pos=grip.tolist(),
+            size=[0.006, 0, 0],
+            xyaxes=_site_frame(np.array([0.0, 0.0, 1.0]), horizontal),
+            group=4,
+        )  # z axis up: the palm under the hem, lifting it
 
 
 def build_hood(anthropometry: Anthropometry, surface: HumanSurface | None = None) -> PpeDesign:

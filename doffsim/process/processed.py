@@ -37,6 +37,7 @@ from doffsim.process.critical_points import (
 )
 from doffsim.process.hold import RobotHold, robot_hold
 from doffsim.process.person_steps import PersonSteps, person_steps
+from doffsim.process.setup import SetupStep, setup_step
 from doffsim.process.target_body import (
     BodyPoses,
     _full_configuration,
@@ -122,6 +123,10 @@ class ProcessedSegment:
             segment (the frames that opened ``opened_ties``,
             :func:`doffsim.process.person_steps.person_steps`); None when
             the segment starts with every tie fastened.
+        setup: The person's set-up step for the robot's grasp (the face
+            shield, goggles and hood: :mod:`doffsim.process.setup`); the
+            planners plan from the pose it presents the part in. None for
+            an item the robot takes as worn.
     """
 
     segment: Segment
@@ -150,6 +155,7 @@ class ProcessedSegment:
     opened_ties: tuple[str, ...]
     hold: RobotHold | None
     person_steps: PersonSteps | None = None
+    setup: SetupStep | None = None
 
 
 def _check_transforms(name: str, value: object, n: int | None = None) -> np.ndarray:
@@ -272,6 +278,7 @@ def _process(
     hold = robot_hold(demo.task, model, handle,
                       {part: part_poses[:, k] for k, part in enumerate(demo.part_names)},
                       frames, T_world_body)
+    rest_body = frozen(rest_poses.poses[0, rest_poses.names.index(body)])
     return ProcessedSegment(
         segment=segment,
         times=frozen(times),
@@ -295,10 +302,11 @@ def _process(
         demo_stance=demo.stance,
         frame_period=float(np.median(np.diff(demo.times))),
         q_rest=frozen(_full_configuration(handle, demo.joint_names, q[0])),
-        T_world_body_rest=frozen(rest_poses.poses[0, rest_poses.names.index(body)]),
+        T_world_body_rest=rest_body,
         opened_ties=ties_opened_before(demo.ppe_state, segment.start_index),
         hold=hold,
         person_steps=person_steps(demo, segment),
+        setup=setup_step(demo.task, hold, model, handle, body, rest_body),
     )
 
 

@@ -50,10 +50,39 @@ ITEM_PARTS: Mapping[str, tuple[str, ...]] = FrozenMap({
 ITEM_GRASP_SITES: Mapping[str, Mapping[str, str]] = FrozenMap({
     "apron": FrozenMap(dict.fromkeys(("neck_left", "neck_right", "waist_left", "waist_right"),
                                      "gripper")),
-    "faceshield": FrozenMap({"visor_lip": "suction", "headband_back": "hand"}),
-    "goggles": FrozenMap({"strap_back": "hand", "frame_front": "suction"}),
-    "hood": FrozenMap({"crown": "hand", "fringe_left": "gripper", "fringe_right": "gripper"}),
+    "faceshield": FrozenMap({"visor_lip": "suction", "headband_back": "hand",
+                             "visor_edge": "hand"}),
+    "goggles": FrozenMap({"strap_back": "hand", "frame_front": "suction", "frame_side": "hand"}),
+    "hood": FrozenMap({"crown": "hand", "fringe_left": "gripper", "fringe_right": "gripper",
+                       "hem_left": "hand", "hem_right": "hand"}),
     "coverall": FrozenMap({**dict.fromkeys(("lapel_left", "lapel_right", "shoulder_left",
                                             "shoulder_right", "cuff_left", "cuff_right"),
                                            "gripper"), "zipper_pull": "hand"}),
 })
+
+#: The person's set-up step for the robot's grasp (thesis §7.0.2), per item:
+#: hand -> the item's site it holds while presenting the part to the robot's
+#: tool(s). The face shield is held by its bottom lip beside the suction cup
+#: ("so that the vacuum gripper has a flat surface"); the goggles by the
+#: frame's lower edge at the side; the hood's fringes are lifted into the two
+#: grippers, one hand each. The apron and the coverall have none: the
+#: grippers take the apron's neck strap and the coverall's shoulders where
+#: they lie, on the shoulders, in the tools' reach and clear of the face, so
+#: holding them out would only bring the hands up to the neck; the
+#: coverall's own preparation (the unzipping) is the person's own steps
+#: (``doffsim.process.person_steps``).
+SETUP_GRIPS: Mapping[str, Mapping[str, str]] = FrozenMap({
+    "faceshield": FrozenMap({"right": "visor_edge"}),
+    "goggles": FrozenMap({"right": "frame_side"}),
+    "hood": FrozenMap({"left": "hem_left", "right": "hem_right"}),
+})
+#: How far the person brings the held part out to the waiting tool(s) in
+#: the set-up step [m], along the robot sites' outward direction: the shield
+#: and goggles lifted off the face into the cup, the hood's fringes turned up
+#: into the open jaws. Assumption (the thesis gives no distance): a few
+#: centimetres, the least that makes the hand-over the person's doing. The
+#: hood's 3 cm turn the cape ~9 degrees on the head; 6 cm (~17 degrees) had
+#: the collar press the face at 73-93 N as the robot took the hood off
+#: (p50-male, both variants; ISO/TS 15066 allows 65 N).
+SETUP_PRESENT: Mapping[str, float] = FrozenMap({"faceshield": 0.04, "goggles": 0.04,
+                                                "hood": 0.03})

@@ -58,25 +58,52 @@ def record_condition(path: Path, model, handle, times, qpos, *, eps_d: float,
     return path
 
 
-def record_execution(path: Path, execution: Execution, plan: Plan, eps_d: float) -> None:
-    """An executed procedure (the person's own steps and the plan, without the settling).
+def execution_markers(execution: Execution) -> dict[str, tuple[list[float], list[str]]]:
+    """The markers of an executed procedure, on the execution's clock.
 
-    The plan's events are marked on the execution's clock, and the phases
-    (``phases``: the person's own steps, the robot's segment) where they start.
+    ``events/<grasper>``: the plan's grasps and releases (a tool's grasp of
+    a presented part when it closed), the person's set-up grips and
+    releases; ``phases``: where the person's own steps, the robot's segment,
+    the set-up, the hand-over and the robot's carrying on start.
     """
-    shift = float(execution.plan_times[0] - plan.times[0])
+    plan = execution.plan
+    taken = {(e.grasper, e.site) for e in execution.setup_events
+             if e.grasper.startswith("robot/")}
+    events = [e._replace(time=execution.execution_time(e.time)) for e in plan.events
+              if not (e.action == "grasp" and (e.grasper, e.site) in taken)]
+    events = sorted([*events, *execution.setup_events], key=lambda e: e.time)
     markers = {}
-    for grasper in sorted({e.grasper for e in plan.events}):
-        events = [e for e in plan.events if e.grasper == grasper]
+    for grasper in sorted({e.grasper for e in events}):
+        mine = [e for e in events if e.grasper == grasper]
         markers[f"events/{grasper.replace('/', '_')}"] = (
-            [e.time + shift for e in events], [f"{e.action} {e.site}" for e in events])
+            [e.time for e in mine], [f"{e.action} {e.site}" for e in mine])
     starts = {float(execution.plan_times[0]): f"robot's segment ({plan.variant})"}
-    if execution.lead_frames:
-        starts = {float(execution.times[0]): "person's own steps", **starts}
-    markers["phases"] = (list(starts), list(starts.values()))
+    if execution.lead_frames:  # the person's own steps come first
+        starts[float(execution.times[0])] = "person's own steps"
+    setup = execution.setup_frames
+    if setup is not None:
+        starts[float(execution.times[setup[0]])] = "set-up: the person brings the item to the robot"
+        lets_go = [e.time for e in execution.setup_events
+                   if e.grasper.startswith("human/") and e.action == "release"]
+        if lets_go:
+            starts[max(lets_go)] = "hand-over: the robot has it, the person withdraws"
+            end = float(execution.times[min(setup[1], execution.times.size - 1)])
+            starts[end] = f"robot's segment ({plan.variant}) goes on"
+    order = sorted(starts)
+    markers["phases"] = (order, [starts[t] for t in order])
+    return markers
+
+
+def record_execution(path: Path, execution: Execution, plan: Plan, eps_d: float) -> None:
+    """An executed procedure (the person's own steps, set-up and the plan, without the settling).
+
+    Marked with :func:`execution_markers`; the hand–face distance covers the
+    whole procedure.
+    """
     span = execution.procedure_span
     record_condition(path, execution.model, execution.handle, execution.times[span],
-                     execution.qpos[span], eps_d=eps_d, markers=markers, stance=plan.stance)
+                     execution.qpos[span], eps_d=eps_d, markers=execution_markers(execution),
+                     stance=plan.stance)
 
 
 def record_demonstration(path: Path, demo: Demonstration,

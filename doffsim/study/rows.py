@@ -72,8 +72,10 @@ class StudyRow:
         variant: ``"transfer"``, ``"support"`` or ``""`` (unassisted, or no plan).
         hands_to_face: λ [m·frame] (column ``lambda``), over the compared
             span (:mod:`doffsim.study.scope`: the item worn to the item let go of).
-        lambda_setup: The part of λ from the person's own steps before the
-            robot's segment [m·frame] (assisted rows; 0 where there are none).
+        lambda_setup: The part of λ from the person's own steps and set-up
+            step (presenting the item to the robot, up to the hands back
+            after the hand-over) [m·frame] (assisted rows; 0 where there
+            are none).
         effort_reba: E_REBA [score·s].
         effort_rula: E_RULA [score·s].
         duration: Duration [s] (column ``duration_s``).

@@ -7,9 +7,11 @@ is the last release of the item by a hand; for an assisted execution
 (:class:`~doffsim.execute.execution.Execution`) the person's own steps come
 first (the coverall's unzipping) and the span ends at the robot's last
 release. λ, E_REBA, E_RULA and the duration are taken over it, and
-``lambda_setup``, the part of λ from the person's own steps, over the
-execution's lead frames (λ is a sum over frames, so the two parts add up
-to within the resampling to λ's frame rate).
+``lambda_setup``, the part of λ from the person's own steps and set-up
+step, over the execution's frames from the first to the person's hands
+back in their waiting posture after the hand-over
+(``Execution.person_span``; λ is a sum over frames, so the parts add up to
+within the resampling to λ's frame rate).
 
 A trial *succeeds* when the item came off the person, reached the bin and
 no contact force exceeded its ISO/TS 15066 limit. "In the bin": the item's
@@ -48,8 +50,8 @@ class TrialScores:
     Attributes:
         scores: λ [m·frame], E_REBA, E_RULA [score·s] and the duration [s]
             over the span (no MS or S: those are the plan's).
-        lambda_setup: The part of λ from the person's own steps before the
-            robot's segment [m·frame]; None for an unassisted trial.
+        lambda_setup: The part of λ from the person's own steps and set-up
+            step [m·frame]; None for an unassisted trial.
         first: The span's first frame (the item worn).
         last: Its last frame (the item let go of), inclusive.
         off_body: The item ended off the person.
@@ -133,7 +135,8 @@ def execution_span(execution: Execution) -> tuple[int, int]:
     releases = [e.time for e in plan.events
                 if e.grasper.startswith("robot/") and e.action == "release"]
     span = execution.plan_span
-    last = span.start + _release_frame(np.asarray(plan.times), releases, plan.times.size - 1)
+    k = _release_frame(np.asarray(plan.times), releases, plan.times.size - 1)
+    last = span.start + k if execution.plan_index is None else int(execution.plan_index[k])
     return 0, min(last, span.stop - 1)
 
 
@@ -144,11 +147,11 @@ def score_procedure(execution: Execution, eps_d: float, eps_e: float) -> TrialSc
     frames = slice(first, last + 1)
     scores = score_motion(model, handle, execution.times[frames], execution.qpos[frames],
                           eps_d, eps_e)
-    lead = execution.lead_frames
+    person = execution.person_span  # the person's own steps and set-up
     lambda_setup = 0.0
-    if lead:
-        lambda_setup = hands_to_face_from_trajectory(model, handle, execution.times[:lead],
-                                                     execution.qpos[:lead], eps_d=eps_d)
+    if person.stop > 1:
+        lambda_setup = hands_to_face_from_trajectory(model, handle, execution.times[person],
+                                                     execution.qpos[person], eps_d=eps_d)
     data = mujoco.MjData(model)
     data.qpos[:] = execution.qpos[-1]
     mujoco.mj_kinematics(model, data)
