@@ -11,7 +11,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from doffsim import geometry
 from doffsim.context import RunContext
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import subject_from_name
@@ -158,7 +157,7 @@ def test_a_part_not_brought_to_the_cup_is_not_taken(faceshield, context):
 def test_the_hoods_fringes_reach_both_grippers(hood):
     processed, _, execution = hood
     setup = processed.setup
-    assert setup.pivot_body is not None  # the cape turns on its ball joint, it is not carried
+    assert setup.moved == "hood"  # the cape hangs from the hood: the person lifts it by it
     taken = {e.grasper: e for e in execution.setup_events if e.grasper.startswith("robot/")}
     assert set(taken) == {"robot/left", "robot/right"}
     assert {e.site for e in taken.values()} == {"fringe_left", "fringe_right"}
@@ -177,7 +176,7 @@ def test_the_hoods_fringes_reach_both_grippers(hood):
     assert all(e.time == last_take for e in grips if e.action == "release")
 
 
-def test_the_capes_presentation_turns_it_about_its_ball(context):
+def test_the_hood_is_lifted_by_its_fringes_as_one(context):
     demo = generate_demonstration("hood", SUBJECT, context=context)
     setup = process_demonstration(demo, context=context)[0].setup
     model, handle = context.scene(SUBJECT.anthropometry, demo.stance, ppe="hood")
@@ -185,20 +184,11 @@ def test_the_capes_presentation_turns_it_about_its_ball(context):
     handle.reset(model, data)
     mujoco.mj_kinematics(model, data)
     sites = [handle.ppe_item.grasp_sites[s] for s in setup.robot_sites.values()]
-    ball = model.joint(PPE_PREFIX + "cape_ball").id
-    cape = int(model.jnt_bodyid[ball])
-
-    def pivot():
-        return data.xpos[cape] + data.xmat[cape].reshape(3, 3) @ model.jnt_pos[ball]
-
-    before = data.site_xpos[sites].copy()
-    pivot_before = pivot()
+    joints = [model.joint(PPE_PREFIX + j).qposadr[0] for j in ("cape_slack", "cape_ball")]
+    before, cape = data.site_xpos[sites].copy(), data.qpos[joints[0]:joints[1] + 4].copy()
     M = present_in_data(model, data, setup)
-    # The fringes move out by the step's distance (to first order in the
-    # turn), the ball joint's centre stays where it is, and the sites moved
-    # by the returned world-frame motion.
-    moved = data.site_xpos[sites].mean(axis=0) - before.mean(axis=0)
-    assert np.linalg.norm(moved) == pytest.approx(setup.distance, rel=0.1)
-    np.testing.assert_allclose(pivot(), pivot_before, atol=1e-9)
-    np.testing.assert_allclose(geometry.inverse(M) @ np.append(data.site_xpos[sites[0]], 1.0),
-                               np.append(before[0], 1.0), atol=1e-6)
+    # Straight up by the step's distance, fringes and all; the cape's own joints untouched.
+    np.testing.assert_allclose(M[:3, 3], [0.0, 0.0, SETUP_PRESENT["hood"]], atol=1e-9)
+    np.testing.assert_allclose(data.site_xpos[sites] - before, np.tile(M[:3, 3], (2, 1)),
+                               atol=1e-9)
+    np.testing.assert_array_equal(data.qpos[joints[0]:joints[1] + 4], cape)

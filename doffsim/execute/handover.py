@@ -221,7 +221,6 @@ class Handover:
         self.released_at: float | None = None  # when the person let go [s, execution clock]
         self.pause = 0.0  # [s] the robot is to hold still for (the runner takes it)
         self.events: list[GraspEvent] = []  # the person's and the tools' hand-over events
-        self.closest: dict[str, float] = {}  # arm -> closest its tool came while waiting [m]
 
     def set_up(self, q_hold: np.ndarray, q_withdrawn: np.ndarray, holding: bool) -> None:
         """The set-up is over: the posture the part is held out in, the hands' withdrawal."""
@@ -264,8 +263,6 @@ class Handover:
         """
         if self.waiting and self.holding:
             gaps = tool_gaps(model, data, handle, self.setup)
-            for arm in self.waiting:
-                self.closest[arm] = min(self.closest.get(arm, np.inf), gaps[arm])
             for arm in [a for a in self.waiting
                         if gaps[a] <= HANDOVER_REACH
                         or (gaps[a] <= CONTACT_REACH and self.touching(data, a))]:
@@ -308,11 +305,6 @@ class Handover:
         s = minimum_jerk(2.0 * tau - 1.0)
         return self.q_withdrawn + s * (q_plan - self.q_withdrawn)
 
-    def done(self, t: float) -> bool:
-        """The person's part is over at ``t`` [s, execution clock] (back in the plan's posture)."""
-        return (not self.holding) or (self.released_at is not None
-                                      and t >= self.released_at + RETURN_SECONDS)
-
     def failed(self) -> tuple[GraspEvent, ...]:
         """The tools' grasps that never had the part."""
         return (*self.given_up, *self.waiting.values())
@@ -344,11 +336,3 @@ def close_grips(data: mujoco.MjData, setup: SetupStep) -> None:
     """The person's hands take their grips (raises GraspError beyond :data:`GRIP_REACH`)."""
     for side, site in setup.grips.items():
         grasp(data, f"human/{side}", site, max_distance=GRIP_REACH)
-
-
-def site_parts(model: mujoco.MjModel, handle: SceneHandle, setup: SetupStep) -> Mapping[str, str]:
-    """Site -> the item part it lies on (unprefixed), for the grips and the tools' sites."""
-    sites = handle.ppe_item.grasp_sites
-    names = {*setup.grips.values(), *setup.robot_sites.values()}
-    return {s: model.body(int(model.site_bodyid[sites[s]])).name[len(PPE_PREFIX):]
-            for s in names}

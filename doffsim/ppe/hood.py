@@ -130,9 +130,9 @@ FRINGE_ANGLE = math.radians(40.0)
 FRINGE_HEIGHT = 0.012
 FRINGE_STANDOFF = 0.005
 #: The hands' grips on the hem: this far outboard of each fringe site [m]
-#: (clear of the gripper's jaws) and this far below it (fingers under the
-#: turned-up hem) (UNVERIFIED).
-HEM_GRIP_OUTBOARD = 0.12
+#: (clear of the waiting gripper's body and fingers: at 5 cm the hands hit
+#: them) and this far below it (fingers under the hem) (UNVERIFIED).
+HEM_GRIP_OUTBOARD = 0.10
 HEM_GRIP_BELOW = 0.02
 #: Dome pads: (polar angle from the top, azimuth from the front) [rad] of the
 #: rays cast at the cranium's centre: the vertex, then front, sides and back

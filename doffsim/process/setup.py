@@ -6,11 +6,12 @@ shield held by its bottom lip so that the suction cup had a flat surface,
 the hood's fringes placed onto the two grippers by touch. A
 :class:`SetupStep` says what the person holds (:data:`doffsim.scene.tasks.SETUP_GRIPS`)
 and where they bring the part the robot takes: the robot's sites
-:data:`~doffsim.scene.tasks.SETUP_PRESENT` out along their outward
-direction (the mean of their z axes, reversed: toward the tools), given in
-the target body's frame: a free part (the face shield, the goggles) is
-translated, a part on a ball joint (the hood's cape, on the head) turned
-about the joint, as the item lets it move.
+:data:`~doffsim.scene.tasks.SETUP_PRESENT` along
+:data:`~doffsim.scene.tasks.SETUP_DIRECTION` (out along the sites'
+outward direction, the mean of their z axes reversed, toward the tools;
+or up), a translation given in the target body's frame. A free part (the
+face shield, the goggles) moves by it; a part that hangs from the item's
+root (the hood's cape, on a ball joint) moves with the whole item.
 
 The planners plan the robot's segment from that presented pose
 (:meth:`SetupStep.present`): the tools' approach ends there, the
@@ -26,7 +27,7 @@ presented to the cup likewise (the issue's choice, no thesis account).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import mujoco
@@ -37,10 +38,8 @@ from doffsim.errors import DoffsimError
 from doffsim.process.hold import RobotHold, held_part
 from doffsim.scene.handle import SceneHandle
 from doffsim.scene.names import HUMAN_PREFIX, PPE_PREFIX
-from doffsim.scene.tasks import ROBOT_GRASP_SITES, SETUP_GRIPS, SETUP_PRESENT
+from doffsim.scene.tasks import ROBOT_GRASP_SITES, SETUP_DIRECTION, SETUP_GRIPS, SETUP_PRESENT
 from doffsim.validation import FrozenMap, frozen
-
-_FREE, _BALL = int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL)
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,40 +51,30 @@ class SetupStep:
         grips: Hand side -> the item's site it holds (unprefixed).
         robot_sites: Robot arm -> the site its tool takes (the hold's).
         part: The part the robot takes (unprefixed).
+        moved: The body whose free joint the presentation moves (unprefixed):
+            the part, or the item's root where the part hangs from it (the
+            hood's cape, on a ball joint: the person lifts the hood by it).
         body: The target body the move is given in (unprefixed).
         distance: How far the robot's sites are brought toward the tools [m].
-        offset_body: The sites' mean displacement, in ``body``'s frame (3,) [m].
-        pivot_body: For a part hinged to the rest of the item by a ball joint
-            (the hood's cape), the joint's centre in ``body``'s frame (3,)
-            [m]: the part turns about it; None for a free part (translated).
-        rotation_body: The part's turn about the pivot, a rotation vector in
-            ``body``'s axes (3,) [rad]; zeros for a free part.
+        offset_body: The move, in ``body``'s frame (3,) [m].
     """
 
     task: str
     grips: Mapping[str, str]
     robot_sites: Mapping[str, str]
     part: str
+    moved: str
     body: str
     distance: float
     offset_body: np.ndarray
-    pivot_body: np.ndarray | None = None
-    rotation_body: np.ndarray = field(default_factory=lambda: frozen(np.zeros(3)))
 
     def move(self, T_world_body: np.ndarray) -> np.ndarray:
-        """The presentation as a world-frame rigid motion (4, 4), the body at ``T_world_body``.
+        """The presentation as a world-frame translation (4, 4), the body at ``T_world_body``.
 
         ``move @ T_world_part`` is the presented part's pose.
         """
-        T_body = np.asarray(T_world_body, dtype=float)
-        R = T_body[:3, :3]
         M = np.eye(4)
-        if self.pivot_body is None:
-            M[:3, 3] = R @ self.offset_body
-            return M
-        M[:3, :3] = geometry.rotation_exp(R @ self.rotation_body)
-        pivot = R @ self.pivot_body + T_body[:3, 3]
-        M[:3, 3] = pivot - M[:3, :3] @ pivot
+        M[:3, 3] = np.asarray(T_world_body, dtype=float)[:3, :3] @ self.offset_body
         return M
 
     def present(self, T_world_part: np.ndarray, T_world_body: np.ndarray) -> np.ndarray:
@@ -101,39 +90,24 @@ class SetupStep:
 def present_in_data(model: mujoco.MjModel, data: mujoco.MjData, setup: SetupStep) -> np.ndarray:
     """Puts the worn part of ``data`` (kinematics current) where the set-up presents it.
 
-    Moves the part's joint (a free part's position, the ball joint's
-    rotation) and recomputes the kinematics.
+    Moves the free joint of ``setup.moved`` and recomputes the kinematics.
 
     Returns:
         The world-frame move applied (4, 4).
     """
     body = model.body(HUMAN_PREFIX + setup.body).id
     M = setup.move(geometry.from_pos_mat(data.xpos[body], data.xmat[body]))
-    part = model.body(PPE_PREFIX + setup.part).id
-    joint = _moving_joint(model, part)
-    adr = int(model.jnt_qposadr[joint])
-    if int(model.jnt_type[joint]) == _FREE:
-        T = M @ geometry.from_pos_mat(data.xpos[part], data.xmat[part])
-        data.qpos[adr:adr + 3] = T[:3, 3]
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, T[:3, :3].ravel())
-        data.qpos[adr + 3:adr + 7] = quat
-    else:  # a ball: turn it by the move's rotation, in the parent's axes
-        R_parent = data.xmat[int(model.body_parentid[part])].reshape(3, 3)
-        turn = np.empty(4)
-        mujoco.mju_mat2Quat(turn, (R_parent.T @ M[:3, :3] @ R_parent).ravel())
-        q = np.empty(4)
-        mujoco.mju_mulQuat(q, turn, data.qpos[adr:adr + 4].copy())
-        data.qpos[adr:adr + 4] = q
+    adr = int(model.jnt_qposadr[_free_joint(model, model.body(PPE_PREFIX + setup.moved).id)])
+    data.qpos[adr:adr + 3] += M[:3, 3]
     mujoco.mj_kinematics(model, data)
     return M
 
 
-def _moving_joint(model: mujoco.MjModel, body: int) -> int:
-    """The body's free or ball joint (the one the presentation moves), or -1."""
+def _free_joint(model: mujoco.MjModel, body: int) -> int:
+    """The body's free joint, or -1."""
     first = int(model.body_jntadr[body])
     for j in range(first, first + int(model.body_jntnum[body])):
-        if int(model.jnt_type[j]) in (_FREE, _BALL):
+        if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_FREE):
             return j
     return -1
 
@@ -151,7 +125,7 @@ def setup_step(task: str, hold: RobotHold | _Sites | None, model: mujoco.MjModel
         T_world_body: Its pose at the scene's home state (4, 4) [m].
 
     Raises:
-        DoffsimError: If the part is neither free nor on a ball joint.
+        DoffsimError: If neither the part nor the item's root is free to move.
     """
     if hold is None or task not in SETUP_GRIPS:
         return None
@@ -159,35 +133,23 @@ def setup_step(task: str, hold: RobotHold | _Sites | None, model: mujoco.MjModel
     handle.reset(model, data)
     mujoco.mj_kinematics(model, data)
     sites = handle.ppe_item.grasp_sites
-    ids = [sites[s] for s in hold.sites.values()]
-    inward = np.mean([data.site_xmat[s].reshape(3, 3)[:, 2] for s in ids], axis=0)
-    outward = -inward / np.linalg.norm(inward)
+    if SETUP_DIRECTION[task] == "up":
+        direction = np.array([0.0, 0.0, 1.0])
+    else:  # out: the robot sites' outward direction, toward the tools
+        inward = np.mean([data.site_xmat[sites[s]].reshape(3, 3)[:, 2]
+                          for s in hold.sites.values()], axis=0)
+        direction = -inward / np.linalg.norm(inward)
     distance = float(SETUP_PRESENT[task])
-    R = np.asarray(T_world_body)[:3, :3]
-    offset = R.T @ (distance * outward)
     part = model.body(PPE_PREFIX + hold.part).id
-    joint = _moving_joint(model, part)
-    kind = int(model.jnt_type[joint]) if joint >= 0 else None
-    step = SetupStep(task=task, grips=FrozenMap(SETUP_GRIPS[task]),
-                     robot_sites=FrozenMap(hold.sites), part=hold.part, body=body,
+    moved = part if _free_joint(model, part) >= 0 else int(model.body_rootid[part])
+    if _free_joint(model, moved) < 0:
+        raise DoffsimError(f"{task}: neither the part {hold.part!r} the robot takes nor the "
+                           "item's root is free to move; the set-up step cannot present it")
+    offset = np.asarray(T_world_body)[:3, :3].T @ (distance * direction)
+    return SetupStep(task=task, grips=FrozenMap(SETUP_GRIPS[task]),
+                     robot_sites=FrozenMap(hold.sites), part=hold.part,
+                     moved=model.body(moved).name[len(PPE_PREFIX):], body=body,
                      distance=distance, offset_body=frozen(offset))
-    if kind == _FREE:
-        return step
-    if kind != _BALL:
-        raise DoffsimError(f"{task}: the part {hold.part!r} the robot takes is neither free nor "
-                           "on a ball joint; the set-up step cannot present it")
-    # Turn about the ball so that the sites' mean moves ``distance`` out, as
-    # near the outward direction as a turn allows (its part across the
-    # radius r from the pivot): omega along r x outward, |omega| = distance / |r|.
-    pivot = data.xpos[part] + data.xmat[part].reshape(3, 3) @ model.jnt_pos[joint]
-    r = data.site_xpos[ids].mean(axis=0) - pivot
-    axis = np.cross(r, outward)
-    omega = axis / np.linalg.norm(axis) * distance / float(np.linalg.norm(r))
-    offset = R.T @ np.cross(omega, r)  # the sites' mean's move, to first order
-    T_body = np.asarray(T_world_body)
-    return replace(step, offset_body=frozen(offset),
-                   pivot_body=frozen(R.T @ (pivot - T_body[:3, 3])),
-                   rotation_body=frozen(R.T @ omega))
 
 
 def plan_setup(task: str, model: mujoco.MjModel, handle: SceneHandle) -> SetupStep | None:

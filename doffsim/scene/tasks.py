@@ -76,13 +76,18 @@ SETUP_GRIPS: Mapping[str, Mapping[str, str]] = FrozenMap({
     "goggles": FrozenMap({"right": "frame_side"}),
     "hood": FrozenMap({"left": "hem_left", "right": "hem_right"}),
 })
-#: How far the person brings the held part out to the waiting tool(s) in
-#: the set-up step [m], along the robot sites' outward direction: the shield
-#: and goggles lifted off the face into the cup, the hood's fringes turned up
-#: into the open jaws. Assumption (the thesis gives no distance): a few
-#: centimetres, the least that makes the hand-over the person's doing. The
-#: hood's 3 cm turn the cape ~9 degrees on the head; 6 cm (~17 degrees) had
-#: the collar press the face at 73-93 N as the robot took the hood off
-#: (p50-male, both variants; ISO/TS 15066 allows 65 N).
+#: How far the person brings the held part to the waiting tool(s) in the
+#: set-up step [m], along :data:`SETUP_DIRECTION`: the shield and goggles
+#: lifted off the face into the cup, the hood's hem lifted into the open
+#: jaws. Assumption (the thesis gives no distance): a few
+#: centimetres, more than the hand-over's 2 cm reach, so that the hand-over
+#: is the person's doing.
 SETUP_PRESENT: Mapping[str, float] = FrozenMap({"faceshield": 0.04, "goggles": 0.04,
                                                 "hood": 0.03})
+#: Which way the part is brought: ``"out"`` along the robot sites' outward
+#: direction (the cup's flat surface brought to the waiting cup), ``"up"``
+#: (the hood's hem lifted into the jaws waiting above it: the rigid cape
+#: cannot tilt out on the head, its back resting on the shoulders, so the
+#: hands lift the hood by it).
+SETUP_DIRECTION: Mapping[str, str] = FrozenMap({"faceshield": "out", "goggles": "out",
+                                                "hood": "up"})
