@@ -141,9 +141,11 @@ def table_markdown(rows: Sequence[StudyRow], tasks: Sequence[str]) -> str:
     """The Markdown report (see the module docstring)."""
     out = ["# doffsim study: unassisted vs robot-assisted doffing", "",
            "Simulated subjects. Both conditions are scored over the same span: from the item "
-           "worn to the item let go of in a bin, the person's own steps included (the "
-           "coverall's unzipping). A trial succeeds when the item came off, reached the bin "
-           "and no contact force exceeded its ISO/TS 15066 limit. 'assisted' is, per subject "
+           "worn to the item let go of in a bin, the person's own steps (the coverall's "
+           "unzipping) and set-up step (the face shield, goggles or hood brought to the "
+           "robot's waiting tools) included. A trial succeeds when the item came off, "
+           "reached the bin and no contact force exceeded its ISO/TS 15066 limit. "
+           "'assisted' is, per subject "
            "and item, the variant with the lower λ (thesis §7.0.2) by the planner's tiers, "
            "tried again with the other variant where it failed, as the thesis repeated a "
            "failed trial; n counts the subjects whose assisted trial succeeded, and a trial "
@@ -161,7 +163,7 @@ def table_markdown(rows: Sequence[StudyRow], tasks: Sequence[str]) -> str:
     out += ["## Success", "",
             "Trials that took the item off into its bin without exceeding an ISO/TS 15066 "
             "limit, per condition; λ_setup: mean part of the assisted λ from the person's "
-            "own steps (successful assisted trials).", "",
+            "own steps and set-up step (successful assisted trials).", "",
             "| item | unassisted | assisted transfer | assisted support | assisted, first "
             "choice | assisted, with repeat | λ_setup (assisted) |",
             "|---|---|---|---|---|---|---|"]
