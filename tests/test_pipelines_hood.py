@@ -28,6 +28,7 @@ from doffsim.pipelines.departure import (
 )
 from doffsim.pipelines.support import build_support
 from doffsim.process.processed import process_demonstration
+from doffsim.process.setup import present_in_data
 from doffsim.scene.build import build_scene
 from doffsim.scene.names import PPE_PREFIX
 from doffsim.scene.tasks import TASK_TOOLS
@@ -37,21 +38,28 @@ GRID = StanceGrid([0.9, 1.0], [0.0, 0.15], [math.pi])
 
 
 @pytest.fixture(scope="module")
-def setup():
+def processed():
     demo = generate_demonstration("hood", subject_from_name("p50-female"))
-    return build_support(process_demonstration(demo)[0], grid=GRID)
+    return process_demonstration(demo)[0]
 
 
-def test_the_carried_cape_keeps_clear_of_the_person_who_moved_out(setup):
+@pytest.fixture(scope="module")
+def setup(processed):
+    return build_support(processed, grid=GRID)
+
+
+def test_the_carried_cape_keeps_clear_of_the_person_who_moved_out(setup, processed):
     assert setup.part == "cape" and len(setup.arms) == 2 and setup.feasible
-    # The full scene at the stance: the cape as worn (where the robot takes
-    # it), the person in the last posture of their motion out of it.
+    # The full scene at the stance: the cape where the robot takes it (as
+    # the person's set-up step lifts it), the person in the last posture of
+    # their motion out of it.
     tools = dict(TASK_TOOLS["hood"])
     model, handle = build_scene(setup.subject.anthropometry, setup.stance, ppe="hood",
                                 tools=tools)
     data = mujoco.MjData(model)
     handle.reset(model, data)
     mujoco.mj_kinematics(model, data)
+    present_in_data(model, data, processed.setup)
     cape = model.body(PPE_PREFIX + "cape").id
     points, radius = geom_points(model, data, body_geoms(model, {cape}))
     np.testing.assert_allclose(data.xpos[cape], setup.T_world_part[:3, 3], atol=1e-9)
