@@ -620,8 +620,11 @@ def test_ctrl_c_during_a_study_with_workers_prints_no_traceback(tmp_path):
                "goggles", "--jobs", "2", "--no-record", "--population", "2", "--iterations", "1",
                "--out", str(out)]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    # Ctrl-C's default action in the study, as in a terminal, even where the
+    # tests run as a background job (which starts with SIGINT ignored).
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               start_new_session=True, env=env)
+                               start_new_session=True, env=env,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while not (out / "config.json").exists() and time.monotonic() < deadline:
         time.sleep(0.2)
