@@ -84,10 +84,11 @@ CORRECTION_SECONDS = 0.4
 #: The hands' grip tolerance [m] (the demonstrations' 3 cm and servo lag).
 GRIP_REACH = 0.04
 #: Weight of the palm's orientation against its position in the IK [1/rad
-#: vs 1/m]: loose for the reach (any grip on an edge will do), firm for the
-#: presentation (the hand's turn is the part's).
+#: vs 1/m], loose for the reach (any grip on an edge will do) and the
+#: presentation alike: holding the hand's turn exactly cost the arm 3-4 cm
+#: of the move near the face (the wrist at its range's end, measured for
+#: p50-male at 0.5); the corrections then bring the robot's sites to place.
 PALM_COST = 0.05
-PRESENT_ORIENTATION_COST = 0.05
 
 
 def _stance_from_world(handle: SceneHandle) -> np.ndarray:
@@ -144,7 +145,7 @@ def present_posture(model: mujoco.MjModel, data: mujoco.MjData, handle: SceneHan
         T_target = ik.site_pose(q_from, grasp_site(side))  # where the servos aim now
         position = T_target[:3, 3] + T_goal[:3, 3] - T_now[:3, 3]
         rotation = T_goal[:3, :3] @ T_now[:3, :3].T @ T_target[:3, :3]
-        hands[side] = HandTarget(position, rotation, PRESENT_ORIENTATION_COST)
+        hands[side] = HandTarget(position, rotation, PALM_COST)
     return ik.solve(q_from, hands, posture=q_from, max_iterations=400).q
 
 
