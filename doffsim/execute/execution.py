@@ -111,9 +111,8 @@ class Execution:
         grasp_failures: Events that could not be carried out (too far).
         released_ties: Ties that broke, in order.
         warnings: MuJoCo warnings (name -> count); none is expected.
-        lead_frames: Frames of the person's own steps and set-up reach
-            before the plan's first frame (0 without them); ``times`` starts
-            at the first.
+        lead_frames: Frames of the person's own steps before the plan's
+            first frame (0 without them); ``times`` starts at the first.
         setup_frames: ``(first, end)``: the set-up step's frames, from the
             reach to the person back in the plan's posture after the
             hand-over (end exclusive), or None without a set-up step.
@@ -434,10 +433,9 @@ class _PlanRunner:
                 robot0, plan.robot_qpos[0], atol=1e-3):
             return
         steps = round(PRE_ROLL / self.model.opt.timestep)
-        human1 = plan.human_qpos[0]
         for k in range(1, steps + 1):
             s = _min_jerk(k / steps)
-            self.servos.set(self.data, human0 + s * (human1 - human0),
+            self.servos.set(self.data, human0 + s * (plan.human_qpos[0] - human0),
                             robot0 + s * (plan.robot_qpos[0] - robot0))
             self.step()
 

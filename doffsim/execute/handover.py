@@ -40,7 +40,7 @@ from doffsim.ik.human import HandTarget, HumanIK
 from doffsim.process.person_steps import RETURN_SECONDS
 from doffsim.process.setup import SetupStep
 from doffsim.scene.grasp import GraspEvent, grasp, grasper_names, release
-from doffsim.scene.handle import SceneHandle
+from doffsim.scene.handle import SceneHandle, descends
 from doffsim.scene.names import HUMAN_PREFIX, PPE_PREFIX
 from doffsim.stance import stance_to_world
 
@@ -186,14 +186,8 @@ def tool_gaps(model: mujoco.MjModel, data: mujoco.MjData, handle: SceneHandle,
 def tool_geoms(model: mujoco.MjModel, arm: str, tool: str) -> np.ndarray:
     """Geom ids of an arm's tool: its grasper body and the bodies below it (fingers, cup)."""
     root = model.body(grasper_names(f"robot/{arm}", tool)[0]).id
-    bodies = set()
-    for b in range(model.nbody):
-        a = b
-        while a > 0 and a != root:
-            a = int(model.body_parentid[a])
-        if a == root:
-            bodies.add(b)
-    return np.flatnonzero(np.isin(model.geom_bodyid, list(bodies)))
+    bodies = [b for b in range(model.nbody) if descends(model, b, root)]
+    return np.flatnonzero(np.isin(model.geom_bodyid, bodies))
 
 
 class Handover:

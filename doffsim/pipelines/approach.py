@@ -15,7 +15,8 @@ import mujoco
 import numpy as np
 
 from doffsim import contacts
-from doffsim.ik.arm import JOINT_SPEEDS, ArmIK
+from doffsim.ik.arm import ArmIK
+from doffsim.pipelines.common import JOINT_SPEED_LIMITS
 from doffsim.pipelines.retime import interpolate_rows, joint_retime_indices
 from doffsim.robot import names as robot_names
 from doffsim.scene.handle import descends
@@ -38,8 +39,6 @@ TOOL_ITEM_GAP = 0.001
 GRASP_TOUCH = 0.01
 #: Pre-grasp standoff along the approach axis [m].
 STANDOFF = 0.10
-#: Baxter's joint speed limits per arm joint, s0 ... w2 [rad/s].
-_ARM_SPEEDS = np.array([JOINT_SPEEDS[j] for j in robot_names.arm_joints("left")])
 #: Joint speed of the move to the pre-grasp pose [rad/s] (a doffsim choice,
 #: under Baxter's 1.5-4 rad/s limits; the tool speed cap below governs).
 JOINT_SPEED = 0.8
@@ -122,7 +121,7 @@ def approach_trajectory(
         # Slowed where the IK steps a joint faster than Baxter can (a jump
         # between neighbouring solutions along the line).
         line = np.array(path[::-1])  # pre-grasp ... grasp
-        straight[arm] = interpolate_rows(line, joint_retime_indices(line, dt, _ARM_SPEEDS))
+        straight[arm] = interpolate_rows(line, joint_retime_indices(line, dt, JOINT_SPEED_LIMITS))
         pre[arm] = straight[arm][0]
     travel = max([np.abs(pre[a] - home[a]).max() for a in pre] + [0.0])
     n_move = max(int(np.ceil(max(travel / JOINT_SPEED, MIN_MOVE) / dt)), 2)

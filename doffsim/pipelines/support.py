@@ -260,7 +260,7 @@ def person_motion(processed: ProcessedSegment, hold: RobotHold, cp: int) -> Pers
     The support motion in the stance frame is the body where it would be if
     the part stayed where it is worn at the start (or where the person's
     set-up step presented it: the demonstrated relative motion started from
-    there, ``doffsim.pipelines.transfer.start_from``); it does not depend on
+    there, ``doffsim.pipelines.common.start_from``); it does not depend on
     the stance.
     """
     dt = processed.frame_period

@@ -306,7 +306,8 @@ def _process(
         opened_ties=ties_opened_before(demo.ppe_state, segment.start_index),
         hold=hold,
         person_steps=person_steps(demo, segment),
-        setup=setup_step(demo.task, hold, model, handle, body, rest_body),
+        setup=None if hold is None else setup_step(demo.task, hold.sites, hold.part, model,
+                                                   handle, body, rest_body),
     )
 
 

@@ -28,14 +28,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
 from doffsim import geometry
 from doffsim.errors import DoffsimError
-from doffsim.process.hold import RobotHold, held_part
+from doffsim.process.hold import held_part
 from doffsim.scene.handle import SceneHandle
 from doffsim.scene.names import HUMAN_PREFIX, PPE_PREFIX
 from doffsim.scene.tasks import ROBOT_GRASP_SITES, SETUP_DIRECTION, SETUP_GRIPS, SETUP_PRESENT
@@ -112,13 +111,14 @@ def _free_joint(model: mujoco.MjModel, body: int) -> int:
     return -1
 
 
-def setup_step(task: str, hold: RobotHold | _Sites | None, model: mujoco.MjModel,
+def setup_step(task: str, sites: Mapping[str, str], part: str, model: mujoco.MjModel,
                handle: SceneHandle, body: str, T_world_body: np.ndarray) -> SetupStep | None:
     """The item's set-up step, or None for an item the robot takes as worn.
 
     Args:
         task: The item.
-        hold: The robot's hold of the segment (None: no set-up).
+        sites: Robot arm -> the site its tool takes (``RobotHold.sites``).
+        part: The part they lie on (unprefixed, ``RobotHold.part``).
         model: The item's scene at the demonstration's stance.
         handle: Its handle.
         body: The segment's target body (unprefixed).
@@ -127,27 +127,27 @@ def setup_step(task: str, hold: RobotHold | _Sites | None, model: mujoco.MjModel
     Raises:
         DoffsimError: If neither the part nor the item's root is free to move.
     """
-    if hold is None or task not in SETUP_GRIPS:
+    if task not in SETUP_GRIPS:
         return None
     data = mujoco.MjData(model)
     handle.reset(model, data)
     mujoco.mj_kinematics(model, data)
-    sites = handle.ppe_item.grasp_sites
+    site_ids = handle.ppe_item.grasp_sites
     if SETUP_DIRECTION[task] == "up":
         direction = np.array([0.0, 0.0, 1.0])
     else:  # out: the robot sites' outward direction, toward the tools
-        inward = np.mean([data.site_xmat[sites[s]].reshape(3, 3)[:, 2]
-                          for s in hold.sites.values()], axis=0)
+        inward = np.mean([data.site_xmat[site_ids[s]].reshape(3, 3)[:, 2]
+                          for s in sites.values()], axis=0)
         direction = -inward / np.linalg.norm(inward)
     distance = float(SETUP_PRESENT[task])
-    part = model.body(PPE_PREFIX + hold.part).id
-    moved = part if _free_joint(model, part) >= 0 else int(model.body_rootid[part])
+    part_id = model.body(PPE_PREFIX + part).id
+    moved = part_id if _free_joint(model, part_id) >= 0 else int(model.body_rootid[part_id])
     if _free_joint(model, moved) < 0:
-        raise DoffsimError(f"{task}: neither the part {hold.part!r} the robot takes nor the "
+        raise DoffsimError(f"{task}: neither the part {part!r} the robot takes nor the "
                            "item's root is free to move; the set-up step cannot present it")
     offset = np.asarray(T_world_body)[:3, :3].T @ (distance * direction)
     return SetupStep(task=task, grips=FrozenMap(SETUP_GRIPS[task]),
-                     robot_sites=FrozenMap(hold.sites), part=hold.part,
+                     robot_sites=FrozenMap(sites), part=part,
                      moved=model.body(moved).name[len(PPE_PREFIX):], body=body,
                      distance=distance, offset_body=frozen(offset))
 
@@ -167,13 +167,6 @@ def plan_setup(task: str, model: mujoco.MjModel, handle: SceneHandle) -> SetupSt
     handle.reset(model, data)
     mujoco.mj_kinematics(model, data)
     anchor = handle.ppe_item.anchor_body
-    hold = _Sites(FrozenMap(sites), part)
-    return setup_step(task, hold, model, handle, model.body(anchor).name[len(HUMAN_PREFIX):],
+    return setup_step(task, sites, part, model, handle,
+                      model.body(anchor).name[len(HUMAN_PREFIX):],
                       geometry.from_pos_mat(data.xpos[anchor], data.xmat[anchor]))
-
-
-class _Sites(NamedTuple):
-    """The two things :func:`setup_step` reads of a robot hold."""
-
-    sites: Mapping[str, str]
-    part: str
