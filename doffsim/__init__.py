@@ -46,6 +46,8 @@ from doffsim.execute.execution import Execution, execute_plan
 from doffsim.execute.safety import SafetyReport
 from doffsim.human import Anthropometry, build_human, build_human_spec
 from doffsim.metrics import (
+    BalanceCheck,
+    BodyBalance,
     candidate_score,
     closure_residual,
     effort_from_trajectory,
@@ -81,6 +83,8 @@ __version__ = "0.1.0"
 __all__ = [
     "PPE_ITEMS",
     "Anthropometry",
+    "BalanceCheck",
+    "BodyBalance",
     "Demonstration",
     "DoffsimError",
     "Execution",

@@ -21,9 +21,11 @@ from doffsim.ik.arm import ArmIK
 from doffsim.ik.human_body import OFFSET_NAMES, PERSON_JOINT_SPEEDS
 from doffsim.ik.reachability import ReachabilitySettings, build_reachability_map
 from doffsim.ik.stance_grid import StanceGrid
+from doffsim.metrics.balance import BALANCE_MARGIN, BodyBalance
 from doffsim.pipelines import support
 from doffsim.pipelines.approach import TOOL_PERSON_GAP, PathCheck, grasp_touch_frames
 from doffsim.pipelines.common import BIN_DROP, GRASP_GAP
+from doffsim.pipelines.support import UnbalancedMotionError
 from doffsim.pipelines.support_cost import WEIGHTS
 from doffsim.pipelines.support_robot import RobotPlan, least_intruding
 from doffsim.process.processed import process_demonstration
@@ -200,6 +202,30 @@ def test_the_plan_holds_the_item_while_the_person_moves(solved):
     np.testing.assert_allclose(plan.human_qpos[i_grasp + n - 1: i_release + 1],
                                solution.q_human[-1:].repeat(i_release - i_grasp - n + 2, 0))
     np.testing.assert_allclose(plan.human_qpos[-1], setup.q_human0, atol=1e-12)
+
+
+def test_every_frame_of_the_plan_keeps_the_person_standing(solved):
+    solution, plan = solved[0], solved[1]
+    balance = BodyBalance(build_human(plan.subject.anthropometry))
+    check = balance.check(plan.human_qpos)
+    assert check.balanced, check.reason()
+    assert check.worst_margin >= BALANCE_MARGIN
+    assert solution.balance.balanced and solution.setup.nominal_balance.balanced
+    assert 0.0 <= solution.blend <= 1.0
+    # The executed person stood too (servo lag, the set-up step's reach).
+    execution = solved[2]
+    executed = balance.check(execution.qpos[:, np.asarray(execution.handle.human.qpos)])
+    assert executed.worst_margin > 0.0, executed.reason()
+
+
+def test_a_plan_that_would_not_stand_is_refused(solved):
+    solution = solved[0]
+    q = np.array(solution.q_human)
+    lumbar = human_names.JOINTS.index("lumbar_flexion")
+    q[1:-1, lumbar] = -0.5  # the trunk 29° back over the heels, the feet where they stand
+    leaning = dataclasses.replace(solution, q_human=q)
+    with pytest.raises(UnbalancedMotionError, match="would not keep the person standing"):
+        support.support_plan(leaning)
 
 
 def test_replaying_the_plan_removes_the_item(solved):

@@ -15,7 +15,14 @@ from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.study import COLUMNS, CONDITIONS, StudyConfig, StudyRow, choose_assisted, run_study
 from doffsim.study import run as study_run
 from doffsim.study.config import UNIT_SECONDS
-from doffsim.study.rows import format_scores, read_scores, read_unit, unit_path, write_unit
+from doffsim.study.rows import (
+    UNIT_SCHEMA,
+    format_scores,
+    read_scores,
+    read_unit,
+    unit_path,
+    write_unit,
+)
 
 CONFIG = StudyConfig(subjects=2, tasks=("goggles", "faceshield"), population=4, iterations=1,
                      stance_xs=(0.9, 1.0), stance_ys=(0.0, 0.15))
@@ -63,6 +70,19 @@ def test_numbers_come_from_the_run(study):
     assisted = [r for r in rows if r["condition"].startswith("assisted_") and r["lambda"]]
     for r in assisted:
         assert float(r["manipulability"]) > 0 and float(r["score"]) > 0
+    # Every trial that ran reports how well the person stood; the person
+    # stands in every one (the centre of mass inside the feet's polygon, the
+    # executed motion: servo lag and tremor included).
+    for r in rows:
+        if r["lambda"]:
+            assert r["com_margin_m"] != "", r
+            assert float(r["com_margin_m"]) > 0.0, r
+        else:
+            assert r["com_margin_m"] == "", r
+    support = [float(r["com_margin_m"]) for r in rows
+               if r["condition"] == "assisted_support" and r["lambda"]]
+    assert support and min(support) < max(float(r["com_margin_m"]) for r in unassisted)
+    assert "## Standing" in (study / "table.md").read_text()
 
 
 def test_recordings_verify(study):
@@ -158,8 +178,10 @@ def test_the_compared_variant_is_the_lower_lambda_among_feasible_safe_removals()
 def test_rows_keep_ten_decimals_and_round_trip_through_their_files(tmp_path):
     row = StudyRow("goggles", "s01", "assisted_support", "support", hands_to_face=1 / 3,
                    effort_reba=0.0, score=-0.0, feasible=True, off_body=False,
-                   robot_penetration=2e-12, stance=(0.9, -0.15, math.pi), note="a, b")
+                   robot_penetration=2e-12, com_margin=-0.0123456789012,
+                   stance=(0.9, -0.15, math.pi), note="a, b")
     assert row.hands_to_face == 0.3333333333 and row.robot_penetration == 0.0
+    assert row.com_margin == -0.0123456789  # signed: a centre of mass outside the feet
     cells = row.csv_cells()
     assert cells["lambda"] == "0.3333333333" and cells["score"] == "-0.0"
     assert cells["feasible"] == "true" and cells["off_body"] == "false" and cells["safe"] == ""
@@ -180,6 +202,9 @@ def test_rows_keep_ten_decimals_and_round_trip_through_their_files(tmp_path):
         StudyRow.from_csv_cells({**cells, "feasible": "yes"}, "here")
     with pytest.raises(InvalidValueError, match="condition"):
         StudyRow("goggles", "s01", "assisted_sometimes")
+    for bad in (math.nan, math.inf, True, "2 cm"):
+        with pytest.raises(InvalidValueError, match="com_margin must be a finite number"):
+            StudyRow("goggles", "s01", "unassisted", com_margin=bad)
 
 
 # Damaged results folders -------------------------------------------------------------
@@ -191,7 +216,7 @@ def _record_rows(path):
     return json.loads(path.read_text())["rows"]
 
 
-def _write_rows(path, rows, schema=2):
+def _write_rows(path, rows, schema=UNIT_SCHEMA):
     path.write_text(json.dumps({"schema": schema, "rows": rows}))
 
 
@@ -263,7 +288,9 @@ DAMAGE = {
     "schema-2-no-rows": lambda out: _unit(out).write_text('{"schema": 2, "rows": []}'),
     "schema-3-no-rows": lambda out: _unit(out).write_text('{"schema": 3, "rows": []}'),
     "schema-2": lambda out: _write_rows(_unit(out), _record_rows(_unit(out)), schema=2),
-    "schema-4": lambda out: _write_rows(_unit(out), _record_rows(_unit(out)), schema=4),
+    "schema-3": lambda out: _write_rows(_unit(out), _record_rows(_unit(out)), schema=3),
+    "schema-next": lambda out: _write_rows(_unit(out), _record_rows(_unit(out)),
+                                           schema=UNIT_SCHEMA + 1),
     "json-list": lambda out: _unit(out).write_text("[1, 2]"),
     "json-null": lambda out: _unit(out).write_text("null"),
     "not-json": lambda out: _unit(out).write_text("{ not json"),

@@ -1,16 +1,23 @@
-"""Whole-body IK of the person: one body follows a path, the feet stay where they stand.
+"""Whole-body IK of the person: one body follows a path, the person standing on their feet.
 
 The support pipeline's person moves out of an item the robot holds still:
 the target body (the head, say) follows the support motion (eq. 5.9) while
-the pelvis moves and the trunk, neck and legs bend, the feet fixed
-(:class:`BodyIK`, mink on the subject's human-only model, whose world frame
-is the stance frame). Its optimiser offsets a few joints
+the pelvis moves and the trunk, neck and legs bend (:class:`BodyIK`, mink
+on the subject's human-only model, whose world frame is the stance frame).
+The whole-body centre of mass stays :data:`IK_BALANCE_MARGIN` inside the
+support polygon of the soles (:class:`~doffsim.ik.feet.SupportPolygonLimit`,
+:mod:`doffsim.metrics.balance`): the person leans while it can, the feet
+flat where they stand, and steps (both feet together, out over the edge the
+centre of mass nears: :data:`STEP_TRIGGER`, :data:`STEP_COST`) where a lean
+would take it further. Its optimiser offsets a few joints
 (:data:`OFFSET_NAMES`); :meth:`BodyIK.offset_map` maps them to every joint
 so that the feet keep their poses. :data:`PERSON_JOINT_SPEEDS` are the
 speeds a person's joints keep.
 """
 
 from __future__ import annotations
+
+import math
 
 import mink
 import mujoco
@@ -20,9 +27,11 @@ from doffsim.errors import DoffsimError
 from doffsim.human import names
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.model import build_human
+from doffsim.ik.feet import FEET, PlantedFeet, SupportPolygonLimit
 from doffsim.ik.human import ARM_SPEED, SPINE_SPEED
 from doffsim.ik.limits import JointBoxLimit
 from doffsim.ik.qp import PostureTask, solve_ik_velocity
+from doffsim.metrics.balance import BALANCE_MARGIN, BodyBalance
 
 #: Root slide speed limit of the person [m/s] (a doffsim choice: a slow squat).
 ROOT_SPEED = 0.3
@@ -59,19 +68,42 @@ IK_DAMPING = 1e-3
 IK_ITERATIONS = 40
 IK_POSITION_TOLERANCE = 1e-3
 IK_ROTATION_TOLERANCE = 0.01
-#: Posture task costs of the IK: the lateral root and the yaw stay (the feet
-#: tasks hold the feet), the trunk, neck and legs are free to follow the
-#: target body, the arms hold their rest posture.
-_POSTURE_COSTS = {"root_x": 1e-3, "root_y": 100.0, "root_z": 1e-3, "root_yaw": 100.0,
+#: Posture task costs of the IK: the root slides are free (the feet tasks
+#: hold the feet, and so the root, where they stand), the yaw stays, the
+#: trunk, neck and legs are free to follow the target body, the arms hold
+#: their rest posture.
+_POSTURE_COSTS = {"root_x": 1e-3, "root_y": 1e-3, "root_z": 1e-3, "root_yaw": 100.0,
                   "spine": 0.05, "leg": 0.01, "arm": 10.0}
-#: Foot pose task cost of the IK (both feet stay where they stand).
+#: Foot task cost of the IK: the soles' height and orientation, and the
+#: feet's placement to each other.
 FOOT_COST = 20.0
-#: The feet, which the IK holds where they stand (``names.SIDES`` order).
-FEET = tuple(f"{side}_foot" for side in names.SIDES)
+#: The IK keeps the centre of mass this far inside the feet's support polygon
+#: [m]: the plan's :data:`~doffsim.metrics.balance.BALANCE_MARGIN` and 1 cm for
+#: the smoothing, the retiming and the optimiser's offsets to spend (a
+#: doffsim choice).
+IK_BALANCE_MARGIN = BALANCE_MARGIN + 0.01
+#: Cost of the feet's place on the floor in the IK while the person steps
+#: [per m]: low against the target body's (1 per m), so that a step takes
+#: 98 % of what balance keeps the lean from reaching (two feet at 0.1:
+#: ``1 / (1 + 2 · 0.1²)``). The feet step (both together, their placement to
+#: each other and their flat soles held at :data:`FOOT_COST`) only while
+#: the centre of mass is within :data:`STEP_TRIGGER` of the IK's balance
+#: margin; otherwise they stand where they are at :data:`FOOT_COST`, and
+#: the person leans. A doffsim choice.
+STEP_COST = 0.1
+#: The person steps when the centre of mass comes this close to the IK's
+#: balance margin [m] (a doffsim choice: people step as the centre of mass
+#: nears the edge of the feet, not before; the band keeps the switch from
+#: chattering at the margin).
+STEP_TRIGGER = 0.01
+#: The feet step along the floor axis (stance x, y) an edge's normal leans
+#: to (|cos| above this, 45°): back over the heels, sideways over the outer
+#: edge of a foot, not both at once for one edge (a doffsim choice).
+STEP_ALIGNMENT = math.sqrt(0.5)
 
 
 class BodyIK:
-    """Whole-body differential IK of the person: one body's pose, feet fixed (mink).
+    """Whole-body differential IK of the person: one body's pose, balanced on the feet (mink).
 
     Args:
         anthropometry: The subject.
@@ -95,11 +127,19 @@ class BodyIK:
                                    orientation_cost=ROTATION_WEIGHT, lm_damping=1.0)
         self.feet = []
         for side in names.SIDES:
-            foot = mink.FrameTask(f"{side}_foot", "body", position_cost=FOOT_COST,
+            foot = mink.FrameTask(f"{side}_foot", "body",
+                                  position_cost=[STEP_COST, STEP_COST, FOOT_COST],
                                   orientation_cost=FOOT_COST, lm_damping=1.0)
-            foot.set_target(self.configuration.get_transform_frame_to_world(
-                f"{side}_foot", "body"))
             self.feet.append(foot)
+        #: The feet's poses at ``q0`` (the soles flat on the floor) (4, 4) [m].
+        self._T_world_feet_rest = [
+            self.configuration.get_transform_frame_to_world(foot, "body").as_matrix()
+            for foot in FEET]
+        stance = mink.RelativeFrameTask(FEET[0], "body", FEET[1], "body",
+                                        position_cost=FOOT_COST, orientation_cost=FOOT_COST,
+                                        lm_damping=1.0)
+        stance.set_target(self.configuration.get_transform(FEET[0], "body", FEET[1], "body"))
+        self.feet.append(stance)
         cost = np.empty(model.nv)
         for j, name in enumerate(names.JOINTS):
             if name in names.ROOT_JOINTS:
@@ -112,27 +152,64 @@ class BodyIK:
                 cost[j] = _POSTURE_COSTS["arm"]
         self.posture = PostureTask(model, cost=cost)
         self.posture.set_target(q0)
+        #: The person's balance (COM and support polygon, human-only model).
+        self.balance = BodyBalance(model)
+        #: The support polygon of the feet where they stand at ``q0`` (k, 2) [m].
+        self.polygon = self.balance.at(q0)[1]
+        #: Puts the feet back flat on the floor (where they stand at ``q0``, or stepped).
+        self.planted = PlantedFeet(model, q0)
+        feet0 = np.mean([self.balance.data.xpos[model.body(f).id, :2] for f in FEET], axis=0)
         self.limits = [JointBoxLimit(model, dict(zip(names.JOINTS, 2.0 * PERSON_JOINT_SPEEDS,
-                                                     strict=True)))]
+                                                     strict=True))),
+                       SupportPolygonLimit(model, self.polygon, feet0, IK_BALANCE_MARGIN,
+                                           step_band=STEP_TRIGGER)]
 
     def track(self, targets: np.ndarray) -> tuple[np.ndarray, float, float]:
         """Joint values (n, 28) following body targets (n, 4, 4) [stance frame], warm-started.
+
+        The feet start where they stand at ``q0``; where the person steps,
+        they stay where the step put them (the way back is
+        :func:`doffsim.pipelines.support.return_to_rest`'s).
 
         Returns:
             The trajectory and the worst position [m] and rotation [rad] errors.
         """
         out, worst_p, worst_r = [], 0.0, 0.0
         tasks = [self.body, *self.feet, self.posture]
+        configuration, balance = self.configuration, self.limits[1]
+        planted = [T[:2, 3] for T in self._T_world_feet_rest]
+        stepping = np.zeros(2, dtype=bool)
+        for foot in self.feet[:2]:  # standing where they are
+            foot.set_position_cost(FOOT_COST)
         for T in targets:
             self.body.set_target(mink.SE3.from_matrix(T))
+            # The feet stand where they last stepped to, flat at their rest height.
+            for foot, T_rest, xy in zip(self.feet, self._T_world_feet_rest, planted,
+                                        strict=False):
+                T_now = T_rest.copy()
+                T_now[:2, 3] = xy
+                foot.set_target(mink.SE3.from_matrix(T_now))
+            stepped = False
             for _ in range(IK_ITERATIONS):
-                error = self.body.compute_error(self.configuration)
+                error = self.body.compute_error(configuration)
                 if (np.linalg.norm(error[:3]) < IK_POSITION_TOLERANCE
                         and np.linalg.norm(error[3:]) < IK_ROTATION_TOLERANCE):
                     break
-                velocity = solve_ik_velocity(self.configuration, tasks, IK_DT, IK_DAMPING,
+                # Step along the normals of the edges the centre of mass nears.
+                near = balance.com_distances(configuration.data) < IK_BALANCE_MARGIN + STEP_TRIGGER
+                steps = np.abs(balance.normals[near]).max(axis=0, initial=0.0) > STEP_ALIGNMENT
+                stepped |= bool(steps.any())
+                if not np.array_equal(steps, stepping):  # the feet's costs change
+                    stepping = steps
+                    cost = np.where(steps, STEP_COST, FOOT_COST)
+                    for foot in self.feet[:2]:
+                        foot.set_position_cost([cost[0], cost[1], FOOT_COST])
+                velocity = solve_ik_velocity(configuration, tasks, IK_DT, IK_DAMPING,
                                              self.limits)
-                self.configuration.integrate_inplace(velocity, IK_DT)
+                configuration.integrate_inplace(velocity, IK_DT)
+            if stepped:  # the feet land where the step took them
+                planted = [configuration.get_transform_frame_to_world(
+                    foot, "body").translation()[:2] for foot in FEET]
             error = self.body.compute_error(self.configuration)
             worst_p = max(worst_p, float(np.linalg.norm(error[:3])))
             worst_r = max(worst_r, float(np.linalg.norm(error[3:])))

@@ -2,9 +2,11 @@
 
 The functions here work on plain arrays (distances, scores, Jacobians, poses);
 the scene wrappers that extract those from a MuJoCo simulation live elsewhere.
-``scene_metrics`` holds the wrappers of λ, E and MS for a scene and a trajectory.
+``scene_metrics`` holds the wrappers of λ, E and MS for a scene and a trajectory;
+``balance`` whether the person can stand (the centre of mass over the feet).
 """
 
+from doffsim.metrics.balance import BALANCE_MARGIN, BalanceCheck, BodyBalance
 from doffsim.metrics.deviation import (
     ORTHONORMAL_TOL,
     ClosureResidual,
@@ -38,6 +40,7 @@ from doffsim.metrics.scene_metrics import (
 from doffsim.metrics.score import candidate_score
 
 __all__ = [
+    "BALANCE_MARGIN",
     "DEFAULT_EPS_D",
     "DEFAULT_EPS_E",
     "EFFORT_METHODS",
@@ -45,6 +48,8 @@ __all__ = [
     "HANDS_TO_FACE_RATE_HZ",
     "JACOBIAN_ROWS",
     "ORTHONORMAL_TOL",
+    "BalanceCheck",
+    "BodyBalance",
     "ClosureResidual",
     "UniformSeries",
     "candidate_score",

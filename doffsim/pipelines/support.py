@@ -17,9 +17,15 @@ build reads as its steps:
    the robot does). The person's hands do not hold the item (the robot
    does): they stay at the person's sides, away from the face. The nominal
    joint trajectory is whole-body IK (:class:`doffsim.ik.human_body.BodyIK`)
-   of the target body's pose with the feet fixed, smoothed
-   (:data:`SMOOTHING`), then slowed where it would move a joint faster than
-   a person does.
+   of the target body's pose with the centre of mass kept over the feet:
+   the person leans while it stays a margin inside them, and steps back
+   (or sideways) where it would not (the thesis' translation joint at the
+   feet; ``doffsim.ik.feet``); smoothed (:data:`SMOOTHING`), its feet put
+   back flat where the steps put them (:class:`~doffsim.ik.feet.PlantedFeet`),
+   then slowed where it would move a joint faster than a person does. A nominal that
+   is not balanced (:mod:`doffsim.metrics.balance`: the centre of mass at
+   least ``BALANCE_MARGIN`` inside the feet's support polygon, the feet
+   flat on the floor) is an error.
 3. **Stance** (:func:`choose_stance`): the grid search of eq. 5.10 over
    that single waypoint (``doffsim.ik.stance_search``), then, best first,
    the first stance whose robot hold, approach and carry keep clear of the
@@ -28,12 +34,19 @@ build reads as its steps:
    the part frozen where the robot holds it; only the person moves), scored
    by :mod:`doffsim.pipelines.support_cost`.
 
+The solution (:func:`solve_support`): the optimiser's best offsets, the
+feet put back where the nominal's steps put them; where they would take the person's centre
+of mass within ``BALANCE_MARGIN`` of the support polygon's edge, they are
+scaled back toward the (balanced) nominal until they do not
+(:data:`BALANCE_BLEND`).
+
 The plan (:func:`support_plan`): the robot approaches from home and grasps
 (the person still), the person moves out of the item, the robot moves it
 straight off the person (further, and up, where the part it holds would
 otherwise pass near them: ``doffsim.pipelines.departure``) and carries it
 to its bin along an SE(3) geodesic and lets go, and the person returns to
-the rest posture.
+the rest posture. Every frame of the person's must be balanced; a plan that
+is not is an error (:class:`UnbalancedMotionError`), not a plan.
 """
 
 from __future__ import annotations
@@ -47,10 +60,12 @@ import numpy as np
 from doffsim import geometry
 from doffsim.context import RunContext, context_or_new
 from doffsim.errors import DoffsimError
+from doffsim.ik.feet import PlantedFeet
 from doffsim.ik.human_body import OFFSET_NAMES, PERSON_JOINT_SPEEDS, BodyIK
 from doffsim.ik.reachability import ReachabilityMap
 from doffsim.ik.stance_grid import StanceGrid
 from doffsim.ik.stance_search import StanceSearchResult
+from doffsim.metrics.balance import BalanceCheck, BodyBalance
 from doffsim.optimize import OffsetSpline, OptimizationResult, build_problem, solve_cem
 from doffsim.optimize.rollout import RolloutEvaluator
 from doffsim.pipelines.common import (
@@ -84,8 +99,24 @@ if TYPE_CHECKING:  # the pipelines read the subject, they do not build one
 
 #: The IK trajectory is smoothed by a moving average this long [s].
 SMOOTHING = 0.14
+#: The person's feet move no faster than this when they step [m/s]: a
+#: deliberate step under a held item, about a foot length in two seconds
+#: (a doffsim choice; a brisk step is 3-5 times faster, but the person's
+#: root servo lags 2 v / ω behind a ramp, ω ≈ 8 rad/s for 80 kg at
+#: ``doffsim.human.model.SERVOS['root_x']``, and a faster step pressed the
+#: face into a held hood at 76 N, hood s01 of the default study).
+STEP_SPEED = 0.1
+#: Passes of the person's retiming at most (each plants the feet again).
+RETIME_PASSES = 4
 #: Return to the rest posture at the end: shortest duration [s].
 MIN_RETURN = 1.0
+#: Fractions of the optimiser's offsets tried, largest first, until the
+#: person's motion is balanced (0: the nominal, balanced by construction).
+BALANCE_BLEND = (1.0, 0.75, 0.5, 0.25, 0.0)
+
+
+class UnbalancedMotionError(DoffsimError):
+    """The person's planned motion would not keep them standing (``doffsim.metrics.balance``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,6 +151,12 @@ class SupportSetup:
         item_points: Surface points of the held part (p, 3) [m, world] and
             their radii (p,) [m].
         planning: The planning model (only the person moves).
+        feet: Puts the person's feet back flat on the floor, where a frame has them.
+        feet_step: Where the nominal's feet stand, moved from the rest
+            posture's, per frame (n, 2) [m, stance frame x, y].
+        balance: The person's centre of mass and support polygon
+            (human-only model, stance frame).
+        nominal_balance: The balance of ``q_nominal``, frame by frame.
         feasible: The stance search found a stance where the robot reaches
             the grasp, IK reached it within tolerance (the carry's drop over
             the bin within ``CARRY_TOLERANCE``), and the approach and
@@ -157,6 +194,10 @@ class SupportSetup:
     offset_map: np.ndarray
     item_points: tuple[np.ndarray, np.ndarray]
     planning: PlanningModel
+    feet: PlantedFeet
+    feet_step: np.ndarray
+    balance: BodyBalance
+    nominal_balance: BalanceCheck
     feasible: bool
     ik_error: float
     ik_rotation_error: float
@@ -176,12 +217,17 @@ class SupportSolution:
         costs: Every cost term of the plan (raw), the weighted total, and
             ``"nominal_total"`` (the nominal's weighted total).
         result: The optimiser's result (history, evaluations, stop reason).
+        balance: The balance of ``q_human``, frame by frame.
+        blend: The fraction of the optimiser's best offsets kept to keep the
+            person balanced (:data:`BALANCE_BLEND`; 1: all of them).
     """
 
     setup: SupportSetup
     q_human: np.ndarray
     costs: Mapping[str, float]
     result: OptimizationResult
+    balance: BalanceCheck
+    blend: float = 1.0
 
 
 class PersonMotion(NamedTuple):
@@ -197,6 +243,12 @@ class PersonMotion(NamedTuple):
         offset_map: Offsets -> joint offsets per frame (n, 28, 16).
         ik_error: Worst tracking error, target body position [m].
         ik_rotation_error: Worst tracking error, orientation [rad].
+        feet: Puts the feet back flat on the floor, where a frame has them.
+        step: Where the nominal's feet stand, moved from the rest posture's
+            (n, 2) [m, stance frame x, y]: 0 while the person leans, the
+            step where balance needs one.
+        balance: The person's centre of mass and support polygon.
+        nominal_balance: The balance of ``q_nominal``, frame by frame.
     """
 
     q_human0: np.ndarray
@@ -207,6 +259,10 @@ class PersonMotion(NamedTuple):
     offset_map: np.ndarray
     ik_error: float
     ik_rotation_error: float
+    feet: PlantedFeet
+    step: np.ndarray
+    balance: BodyBalance
+    nominal_balance: BalanceCheck
 
 
 def _smoothed(q: np.ndarray, width: int) -> np.ndarray:
@@ -261,7 +317,13 @@ def person_motion(processed: ProcessedSegment, hold: RobotHold, cp: int) -> Pers
     the part stayed where it is worn at the start (or where the person's
     set-up step presented it: the demonstrated relative motion started from
     there, ``doffsim.pipelines.common.start_from``); it does not depend on
-    the stance.
+    the stance. The IK keeps the person's centre of mass over the feet (a
+    step where a lean would not); the smoothed and retimed nominal has its
+    feet put back flat where the steps put them.
+
+    Raises:
+        UnbalancedMotionError: If the nominal is not balanced
+            (``doffsim.metrics.balance``).
     """
     dt = processed.frame_period
     body_ik = BodyIK(processed.subject.anthropometry, processed.body, processed.q_rest)
@@ -275,10 +337,31 @@ def person_motion(processed: ProcessedSegment, hold: RobotHold, cp: int) -> Pers
     T_stance_body = T_stance_body0 @ T_body_part[0] @ geometry.inverse(T_body_part)
     body_ik.configuration.update(q_human0)
     q_track, err_p, err_r = body_ik.track(T_stance_body)
-    q_track = _smoothed(q_track, max(round(SMOOTHING / dt), 1))
-    # Slow down where the person would move a joint faster than a person does.
-    slow = joint_retime_indices(q_track, dt, PERSON_JOINT_SPEEDS)
-    q_nominal = np.clip(interpolate_rows(q_track, slow), *body_ik.model.jnt_range.T)
+    width = max(round(SMOOTHING / dt), 1)
+    step = _smoothed(body_ik.planted.step(q_track), width)  # where the feet stand [m]
+    q_track = _smoothed(q_track, width)
+    # Smoothing joint values bends the legs off the feet: put them back.
+    lower, upper = body_ik.model.jnt_range.T
+    q_track = np.clip(body_ik.planted(q_track, step), lower, upper)
+    # Slow down where the person would move a joint faster than a person does
+    # or step faster than STEP_SPEED, the feet planted again between the
+    # frames (which moves the pelvis a little: slowed again until it keeps
+    # to the speeds too).
+    q_nominal, slow = q_track, np.arange(q_track.shape[0], dtype=float)
+    speeds = np.concatenate([PERSON_JOINT_SPEEDS, [STEP_SPEED, STEP_SPEED]])
+    for _ in range(RETIME_PASSES):
+        again = joint_retime_indices(np.hstack([q_nominal, step]), dt, speeds)
+        if again.size == q_nominal.shape[0] and np.allclose(again, np.arange(again.size)):
+            break
+        step = interpolate_rows(step, again)
+        q_nominal = np.clip(body_ik.planted(interpolate_rows(q_nominal, again), step),
+                            lower, upper)
+        slow = np.interp(again, np.arange(slow.size), slow)
+    balance = body_ik.balance.check(q_nominal)
+    if not balance.balanced:
+        raise UnbalancedMotionError(
+            f"{processed.task}: the person's nominal motion out of the item would not keep "
+            f"them standing: {balance.reason()}")
     T_stance_body = geometry.interpolate_transforms(T_stance_body, slow)
     n = q_nominal.shape[0]
     critical = [int(np.argmin(np.abs(slow - i))) for i in processed.critical_points.removal]
@@ -286,7 +369,8 @@ def person_motion(processed: ProcessedSegment, hold: RobotHold, cp: int) -> Pers
         q_human0=q_human0, q_nominal=q_nominal, T_stance_body=T_stance_body,
         changepoint=int(np.argmin(np.abs(slow - cp))),
         fixed=tuple(sorted({0, n - 1, *(c for c in critical if 0 < c < n - 1)})),
-        offset_map=body_ik.offset_map(q_nominal), ik_error=err_p, ik_rotation_error=err_r)
+        offset_map=body_ik.offset_map(q_nominal), ik_error=err_p, ik_rotation_error=err_r,
+        feet=body_ik.planted, step=step, balance=body_ik.balance, nominal_balance=balance)
 
 
 def choose_stance(processed: ProcessedSegment, targets: Mapping[str, np.ndarray],
@@ -353,6 +437,7 @@ def build_support(
         DoffsimError: If the segment has no robot hold, no removal/placement
             changepoint or a removal phase under three frames, or no stance
             lets the robot reach the grasp.
+        UnbalancedMotionError: If the person's nominal motion is not balanced.
     """
     context = context_or_new(context)
     hold = require_hold(processed, "support")
@@ -379,7 +464,9 @@ def build_support(
         T_world_body_target=frozen64(T_world_stance @ motion.T_stance_body),
         offset_map=frozen64(motion.offset_map),
         item_points=(frozen64(robot.item_points[0]), frozen64(robot.item_points[1])),
-        planning=planning,
+        planning=planning, feet=motion.feet, feet_step=frozen64(motion.step),
+        balance=motion.balance,
+        nominal_balance=motion.nominal_balance,
         feasible=robot.hold_error < IK_TOLERANCE and robot.carry_error < CARRY_TOLERANCE
         and robot.intrusion == 0.0 and (search is None or bool(search.feasible)),
         ik_error=motion.ik_error, ik_rotation_error=motion.ik_rotation_error,
@@ -420,11 +507,38 @@ def solve_support(setup: SupportSetup, seed: int = 0, population: int = 48,
         nominal = problem.cost(np.zeros((1, n, dim))).total[0]
         result = solve_cem(problem, population=population, iterations=iterations, seed=seed,
                            time_budget=time_budget)
-        q_human = cost.joints(result.trajectory[None])[0]
-    costs = dict(result.terms)
-    costs["total"] = result.cost
+        # The best offsets, scaled back toward the nominal until balanced.
+        for blend in BALANCE_BLEND:
+            q_human = cost.joints(blend * result.trajectory[None])[0]
+            balance = setup.balance.check(q_human)
+            if balance.balanced:
+                break
+        terms, total = dict(result.terms), result.cost
+        if blend != 1.0:
+            scored = problem.cost(blend * result.trajectory[None])
+            terms = {name: float(value[0]) for name, value in scored.terms.items()}
+            total = float(scored.total[0])
+    costs = dict(terms)
+    costs["total"] = total
     costs["nominal_total"] = float(nominal)
-    return SupportSolution(setup, frozen64(q_human), FrozenMap(costs), result)
+    return SupportSolution(setup, frozen64(q_human), FrozenMap(costs), result, balance, blend)
+
+
+def return_to_rest(q_end: np.ndarray, q_rest: np.ndarray, step_end: np.ndarray,
+                   feet: PlantedFeet, dt: float) -> np.ndarray:
+    """The person's way back to the rest posture after the support motion (m, 28) [rad; m].
+
+    Minimum jerk from ``q_end`` to ``q_rest`` (excluded, included), its peak
+    joint speed within the person's limits and at least :data:`MIN_RETURN`
+    long; the feet planted on the way, stepping back from ``step_end``
+    (2,) [m] to where they stood.
+    """
+    delta = q_rest - q_end
+    duration = max(1.875 * float((np.abs(delta) / PERSON_JOINT_SPEEDS).max()), MIN_RETURN)
+    m = max(int(np.ceil(duration / dt)), 2)
+    tau = np.arange(1, m + 1) / m
+    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    return feet(q_end + s[:, None] * delta, (1.0 - s)[:, None] * np.asarray(step_end))
 
 
 def support_plan(solution: SupportSolution, segment: int = 0) -> Plan:
@@ -432,11 +546,16 @@ def support_plan(solution: SupportSolution, segment: int = 0) -> Plan:
 
     The robot approaches from home and grasps (the person still); the person
     moves out of the item while the robot holds it; the robot carries it to
-    its bin and lets go; the person returns to the rest posture.
+    its bin and lets go; the person returns to the rest posture (stepping
+    back to where they stood, if they stepped).
 
     Args:
         solution: From :func:`solve_support`.
         segment: Index of the segment in the demonstration's processed segments.
+
+    Raises:
+        UnbalancedMotionError: If a frame of the person's would not keep them
+            standing (``doffsim.metrics.balance``).
     """
     require("solution", solution, SupportSolution, "SupportSolution (from solve_support)")
     setup = solution.setup
@@ -444,14 +563,8 @@ def support_plan(solution: SupportSolution, segment: int = 0) -> Plan:
     approach = setup.q_approach
     hold = setup.q_robot_hold
     q_person = solution.q_human
-    # The person's return to the rest posture (minimum jerk, its peak joint
-    # speed within the person's limits).
-    delta = setup.q_human0 - q_person[-1]
-    duration = max(1.875 * float((np.abs(delta) / PERSON_JOINT_SPEEDS).max()), MIN_RETURN)
-    m = max(int(np.ceil(duration / dt)), 2)
-    tau = np.arange(1, m + 1) / m
-    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    back = q_person[-1] + s[:, None] * delta
+    back = return_to_rest(q_person[-1], setup.q_human0, setup.feet_step[-1], setup.feet, dt)
+    m = back.shape[0]
     k, n, p = approach.shape[0], q_person.shape[0], setup.q_placement.shape[0]
     human = np.concatenate([
         np.repeat(setup.q_human0[None], k, axis=0),  # still while the robot approaches
@@ -465,6 +578,11 @@ def support_plan(solution: SupportSolution, segment: int = 0) -> Plan:
         setup.q_placement,
         np.repeat(setup.q_placement[-1:], m, axis=0),
     ])
+    balance = setup.balance.check(human)
+    if not balance.balanced:
+        raise UnbalancedMotionError(
+            f"{setup.task}: the planned support motion would not keep the person standing: "
+            f"{balance.reason()}")
     times = np.arange(human.shape[0]) * dt
     t_grasp = (k - 1) * dt
     t_release = (k - 1 + n - 1 + p) * dt

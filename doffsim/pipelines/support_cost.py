@@ -1,8 +1,9 @@
 """The support pipeline's shooting problem: the person's motion out of the held item, scored.
 
 Candidates are smooth offsets (zero at the critical points, §6.0.2) of the
-hips and knees (the pelvis and the ankles follow by a per-frame linear map
-that keeps the feet in place, :meth:`doffsim.ik.human_body.BodyIK.offset_map`),
+hips and knees (the pelvis and the ankles follow so that the feet stay flat
+where they stand: :class:`doffsim.ik.human_body.PlantedFeet`, of which
+:meth:`doffsim.ik.human_body.BodyIK.offset_map` is the first-order part),
 the trunk, the neck and the arms. Each is rolled out in the planning model
 (``doffsim.pipelines.planning_model``: only the person moves, servos, no
 contacts, 10 ms steps) and scored (:class:`SupportCost`) on: the
@@ -11,7 +12,10 @@ REBA cost (eqs. 6.21-6.25, ``doffsim.ergonomics.cost_field``), tracking of
 the support motion (target body pose deviation), collisions of the
 person's capsules with the robot's (held still) and with the held part
 (beyond the intended contact of the worn item at the start), foot drift,
-joint speed above the person's limits and joint acceleration.
+balance (the whole-body centre of mass closer than
+:data:`~doffsim.ik.human_body.IK_BALANCE_MARGIN` to the edge of the feet's
+support polygon, ``doffsim.metrics.balance``), joint speed above the person's
+limits and joint acceleration.
 """
 
 from __future__ import annotations
@@ -22,7 +26,8 @@ import numpy as np
 
 from doffsim import geometry
 from doffsim.ergonomics.cost_field import RebaCostField, reba_field_angles
-from doffsim.ik.human_body import FEET, PERSON_JOINT_SPEEDS, ROTATION_WEIGHT
+from doffsim.ik.human_body import FEET, IK_BALANCE_MARGIN, PERSON_JOINT_SPEEDS, ROTATION_WEIGHT
+from doffsim.metrics.balance import signed_distance
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D, HANDS_TO_FACE_RATE_HZ
 from doffsim.optimize.rollout import RolloutEvaluator
 from doffsim.pipelines.capsules import nearest_capsule_distance
@@ -33,6 +38,7 @@ from doffsim.pipelines.planning_model import (
     site_sensor,
 )
 from doffsim.scene.names import HUMAN_PREFIX
+from doffsim.stance import stance_to_world
 from doffsim.validation import FrozenMap
 
 if TYPE_CHECKING:
@@ -56,6 +62,7 @@ WEIGHTS = FrozenMap({
     "robot_collision": 2000.0,
     "item_collision": 2000.0,
     "feet": 2000.0,
+    "balance": 20000.0,
     "joint_speed": 10.0,
     "smoothness": 2e-4,
 })
@@ -108,6 +115,15 @@ class SupportCost:
         self.face = [site_sensor(p, s, "pos") for s in p.face_sites]
         self.hands = [site_sensor(p, s, "pos") for s in p.hand_sites]
         self.target = setup.T_world_body_target
+        # The person's mass distribution (human-only model), the support
+        # polygon where the feet stand, and the stance frame they are in.
+        human = setup.balance.model
+        self.mass = np.array([human.body_mass[human.body(name).id] for name in self.bodies])
+        self.ipos = np.array([human.body_ipos[human.body(name).id] for name in self.bodies])
+        self.polygon = setup.balance.at(setup.q_nominal[0])[1]
+        data = setup.balance.data  # at the nominal's start: where the feet stand [m, stance]
+        self.feet0 = np.mean([data.xpos[human.body(foot).id, :2] for foot in FEET], axis=0)
+        self.T_stance_world = geometry.inverse(stance_to_world(setup.stance))
         # The nominal's rollout: where the feet are (servo lag moves them a
         # little; the cost is what a candidate adds), and the clearances at
         # the start (the intended contacts).
@@ -123,9 +139,30 @@ class SupportCost:
         return np.stack([sens[..., self.bodies[foot][0]] for foot in FEET], axis=-2)
 
     def joints(self, offsets: np.ndarray) -> np.ndarray:
-        """Joint trajectories (batch, n, 28) of offsets (batch, n, 16), clipped to the ranges."""
+        """Joint trajectories (batch, n, 28) of offsets (batch, n, 16), clipped to the ranges.
+
+        The feet are put back flat where the nominal has them (``setup.feet``,
+        ``setup.feet_step``) after the first-order map.
+        """
         dq = np.einsum("nij,bnj->bni", self.setup.offset_map, offsets)
-        return np.clip(self.setup.q_nominal + dq, self.lower, self.upper)
+        q = np.clip(self.setup.q_nominal + dq, self.lower, self.upper)
+        return np.clip(self.setup.feet(q, self.setup.feet_step), self.lower, self.upper)
+
+    def com_margin(self, poses: dict[str, np.ndarray], feet: np.ndarray) -> np.ndarray:
+        """Signed distance (...) [m] of the COM's floor projection inside the support polygon.
+
+        Args:
+            poses: Body name -> world pose (..., 4, 4) of every human body.
+            feet: The feet's world positions (..., 2, 3) [m] (:meth:`_feet`):
+                the polygon moves with them from where they stood.
+        """
+        com = sum(m * (T[..., :3, 3] + np.einsum("...ij,j->...i", T[..., :3, :3], c))
+                  for m, c, T in zip(self.mass, self.ipos, poses.values(), strict=True))
+        com = com / self.mass.sum()
+        T = self.T_stance_world
+        com_stance = com @ T[:3, :3].T + T[:3, 3]
+        step = (feet.mean(axis=-2) @ T[:3, :3].T + T[:3, 3])[..., :2] - self.feet0
+        return signed_distance(com_stance[..., :2] - step, self.polygon)
 
     def _rollout(self, q: np.ndarray) -> np.ndarray:
         """Sensor data per frame (batch, n, nsensordata) of joint targets (batch, n, 28)."""
@@ -187,6 +224,10 @@ class SupportCost:
                           - self._item_distance(a, b), 0.0)
         # Feet [m²]: how far a candidate moves the feet from the nominal's.
         drift = ((self._feet(sens) - self.feet_nominal) ** 2).sum(axis=-1).mean(axis=(1, 2))
+        # Balance [m²]: how far the COM comes closer than IK_BALANCE_MARGIN to
+        # the support polygon's edge, squared, mean over frames.
+        short = np.maximum(IK_BALANCE_MARGIN - self.com_margin(poses, self._feet(sens)), 0.0)
+        balance = (short**2).mean(axis=1)
         # Joint speed above the person's limits [ratio²] and acceleration [(rad/s²)²].
         speed = np.abs(np.diff(q, axis=1)) / self.dt / PERSON_JOINT_SPEEDS
         over = (np.maximum(speed - 1.0, 0.0) ** 2).sum(axis=(1, 2)) / q.shape[1]
@@ -198,6 +239,7 @@ class SupportCost:
             "robot_collision": (robot**2).sum(axis=-1).mean(axis=1),
             "item_collision": (item**2).sum(axis=-1).mean(axis=1),
             "feet": drift,
+            "balance": balance,
             "joint_speed": over,
             "smoothness": smooth,
         }

@@ -10,7 +10,8 @@ score), the thesis' own numbers beside (Table 7.2 gives λ; E is only
 plotted in the thesis, Figure 7.3), and a paired Wilcoxon signed-rank test
 with its matched-pairs rank-biserial effect size r per item. Then λ once
 more without the repeat (the first choice, where it succeeded), the
-success rates per condition and how the variants fared.
+success rates per condition, how well the person stood (the centre of
+mass over the feet) and how the variants fared.
 ``hands_to_face.png`` and ``effort.png`` are box plots like Figures 7.2 and 7.3.
 """
 
@@ -23,6 +24,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from doffsim.metrics.balance import BALANCE_MARGIN
 from doffsim.paths import write_atomically, write_text_atomically
 from doffsim.study.rows import StudyRow, first_choice, read_scores
 
@@ -174,6 +176,24 @@ def table_markdown(rows: Sequence[StudyRow], tasks: Sequence[str]) -> str:
                    f"{_rate(rows, task, 'assisted_support')} | "
                    f"{_rate(firsts, task, 'assisted')} | {_rate(rows, task, 'assisted')} | "
                    f"{_fmt(setup)} |")
+    out.append("")
+    out += ["## Standing", "",
+            "The person's centre of mass over the feet (``com_margin_m``): per condition, the "
+            f"worst frame's margin inside the feet's support polygon over every trial [mm], "
+            f"and the trials whose worst frame came within {BALANCE_MARGIN * 1e3:.0f} mm of "
+            "the polygon's edge or left it (a person who could not stand there). Every trial "
+            "that ran counts, failed or not.", "",
+            "| item | unassisted | assisted transfer | assisted support | trials under "
+            f"{BALANCE_MARGIN * 1e3:.0f} mm | trials outside |", "|---|---|---|---|---|---|"]
+    for task in tasks:
+        margins = {c: [r.com_margin for r in rows if r.task == task and r.condition == c
+                       and r.com_margin is not None]
+                   for c in ("unassisted", "assisted_transfer", "assisted_support")}
+        every = [m for values in margins.values() for m in values]
+        worst = [_fmt(1e3 * min(v)) if v else "–" for v in margins.values()]
+        out.append(f"| {task} | {' | '.join(worst)} | "
+                   f"{sum(m < BALANCE_MARGIN for m in every)}/{len(every)} | "
+                   f"{sum(m < 0.0 for m in every)}/{len(every)} |")
     out.append("")
     out += ["## Variants", "",
             "| item | transfer plans | support plans | chosen transfer | chosen support | "

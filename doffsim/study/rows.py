@@ -36,19 +36,23 @@ CONDITIONS = ("unassisted", "assisted_transfer", "assisted_support", "assisted")
 COLUMNS = (
     "task", "subject", "condition", "variant", "lambda", "lambda_setup", "effort_reba",
     "effort_rula", "duration_s", "manipulability", "score", "feasible", "off_body", "safe",
-    "success", "robot_penetration_m", "stance_x", "stance_y", "stance_theta", "note",
+    "success", "robot_penetration_m", "com_margin_m", "stance_x", "stance_y", "stance_theta",
+    "note",
 )
 #: Decimals a row keeps of every number.
 DECIMALS = 10
-#: The unit files' layout: 3 keeps typed values with ``lambda_setup`` and
-#: ``success`` (an older doffsim's units, schemas 1 and 2, are computed again).
-UNIT_SCHEMA = 3
+#: The unit files' layout: 4 keeps typed values with ``lambda_setup``,
+#: ``success`` and ``com_margin_m`` (an older doffsim's units, schemas 1 to
+#: 3, are computed again).
+UNIT_SCHEMA = 4
 #: Row field -> its column, for the numbers and flags (the stance has three).
 _NUMBER_COLUMNS = (("hands_to_face", "lambda"), ("lambda_setup", "lambda_setup"),
                    ("effort_reba", "effort_reba"),
                    ("effort_rula", "effort_rula"), ("duration", "duration_s"),
                    ("manipulability", "manipulability"), ("score", "score"),
                    ("robot_penetration", "robot_penetration_m"))
+#: Row field -> its column, for the numbers that may be negative.
+_SIGNED_COLUMNS = (("com_margin", "com_margin_m"),)
 _FLAG_COLUMNS = ("feasible", "off_body", "safe", "success")
 _STANCE_COLUMNS = ("stance_x", "stance_y", "stance_theta")
 _TEXT_COLUMNS = ("task", "subject", "condition", "variant", "note")
@@ -87,6 +91,10 @@ class StudyRow:
         success: The item came off, reached the bin and ``safe``
             (:class:`doffsim.study.scope.TrialScores`); None: no trial ran.
         robot_penetration: Deepest robot-to-person contact [m] (column ``robot_penetration_m``).
+        com_margin: How far the person's centre of mass stayed inside the
+            feet's support polygon, the worst frame of the compared span [m]
+            (column ``com_margin_m``; negative: outside, a person who could
+            not stand; ``doffsim.metrics.balance``).
         stance: Where the person stood.
         note: Why a variant has no plan, which segment was planned, ...
     """
@@ -107,6 +115,7 @@ class StudyRow:
     safe: bool | None = None
     success: bool | None = None
     robot_penetration: float | None = None
+    com_margin: float | None = None
     stance: Stance | None = None
     note: str = ""
 
@@ -124,6 +133,13 @@ class StudyRow:
                 raise InvalidValueError(f"{name} must be a number or None; got {value!r}")
             if value is not None and value < 0:  # each is a sum of non-negative terms
                 raise InvalidValueError(f"{name} must be >= 0 or None; got {value!r}")
+            object.__setattr__(self, name, _kept(value))
+        for name, _ in _SIGNED_COLUMNS:
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, (bool, np.bool_))
+                                      or not isinstance(value, numbers.Real)
+                                      or not math.isfinite(float(value))):
+                raise InvalidValueError(f"{name} must be a finite number or None; got {value!r}")
             object.__setattr__(self, name, _kept(value))
         for name in _FLAG_COLUMNS:
             value = getattr(self, name)
@@ -148,7 +164,7 @@ class StudyRow:
             "hands_to_face": scores.hands_to_face, "lambda_setup": trial.lambda_setup,
             "effort_reba": scores.effort_reba, "effort_rula": scores.effort_rula,
             "duration": scores.duration, "off_body": trial.off_body, "safe": trial.safe,
-            "success": trial.success}
+            "success": trial.success, "com_margin": trial.com_margin}
         if plan is not None:
             values.update(manipulability=plan.manipulability, score=plan.score)
         return cls(task, subject, condition, variant, **values, **other)
@@ -161,7 +177,8 @@ class StudyRow:
     def as_record(self) -> dict[str, object]:
         """The row as a unit file keeps it: column -> typed value (JSON)."""
         record: dict[str, object] = {name: getattr(self, name) for name in _TEXT_COLUMNS}
-        record.update({column: getattr(self, name) for name, column in _NUMBER_COLUMNS})
+        record.update({column: getattr(self, name)
+                       for name, column in _NUMBER_COLUMNS + _SIGNED_COLUMNS})
         record.update({name: getattr(self, name) for name in _FLAG_COLUMNS})
         stance = self.stance if self.stance is not None else (None, None, None)
         record.update(dict(zip(_STANCE_COLUMNS, stance, strict=True)))
@@ -182,7 +199,8 @@ class StudyRow:
             raise InvalidValueError(f"{where}: a row has all three stance values or none")
         try:
             return cls(**{name: record[name] for name in _TEXT_COLUMNS},
-                       **{name: record[column] for name, column in _NUMBER_COLUMNS},
+                       **{name: record[column]
+                          for name, column in _NUMBER_COLUMNS + _SIGNED_COLUMNS},
                        **{name: record[name] for name in _FLAG_COLUMNS},
                        stance=None if stance[0] is None else stance)
         except InvalidValueError as exc:

@@ -6,7 +6,8 @@ where it is let go of in a bin, off the person. For a demonstration that
 is the last release of the item by a hand; for an assisted execution
 (:class:`~doffsim.execute.execution.Execution`) the person's own steps come
 first (the coverall's unzipping) and the span ends at the robot's last
-release. λ, E_REBA, E_RULA and the duration are taken over it, and
+release. λ, E_REBA, E_RULA, the duration and the person's worst balance
+margin (:func:`person_balance`) are taken over it, and
 ``lambda_setup``, the part of λ from the person's own steps and set-up
 step, over the execution's frames from the first to the person's hands
 back in their waiting posture after the hand-over
@@ -31,6 +32,9 @@ from doffsim.context import RunContext, context_or_new
 from doffsim.demo.types import Demonstration
 from doffsim.evaluate import score_motion
 from doffsim.execute.execution import Execution
+from doffsim.human.anthropometry import Anthropometry
+from doffsim.human.model import build_human
+from doffsim.metrics.balance import BalanceCheck, BodyBalance
 from doffsim.metrics.scene_metrics import hands_to_face_from_trajectory
 from doffsim.plan.scores import Scores
 from doffsim.ppe.state import ON_BODY
@@ -58,6 +62,9 @@ class TrialScores:
         in_bin: The item ended in the bin it was put into.
         safe: No contact force over an ISO/TS 15066 limit (an unassisted
             trial has no robot: True).
+        com_margin: The person's worst centre-of-mass margin over the span
+            [m]: how far the COM's floor projection stays inside the feet's
+            support polygon (negative: outside; ``doffsim.metrics.balance``).
     """
 
     scores: Scores
@@ -67,11 +74,21 @@ class TrialScores:
     off_body: bool
     in_bin: bool
     safe: bool
+    com_margin: float
 
     @property
     def success(self) -> bool:
         """The item came off, reached the bin, and nothing pressed too hard."""
         return self.off_body and self.in_bin and self.safe
+
+
+def person_balance(anthropometry: Anthropometry, q_person: np.ndarray) -> BalanceCheck:
+    """How well the person stands, frame by frame, at the person's joint values (n, 28).
+
+    On the subject's human-only model: the margin does not depend on where
+    the person stands in the scene.
+    """
+    return BodyBalance(build_human(anthropometry)).check(q_person)
 
 
 def in_bin(position: np.ndarray, T_world_bin: np.ndarray) -> bool:
@@ -125,8 +142,9 @@ def score_demonstration(demo: Demonstration, eps_d: float, eps_e: float,
     worn = demo.ppe_state.get(ON_BODY)
     off = not bool(np.asarray(worn)[-1]) if worn is not None else False
     root = np.asarray(demo.part_poses)[-1, 0, :3, 3]
+    margin = person_balance(demo.subject.anthropometry, demo.full_qpos()[frames]).worst_margin
     return TrialScores(scores, None, first, last, off, in_bin(root, person_bin(demo.stance)),
-                       True)
+                       True, margin)
 
 
 def execution_span(execution: Execution) -> tuple[int, int]:
@@ -156,5 +174,7 @@ def score_procedure(execution: Execution, eps_d: float, eps_e: float) -> TrialSc
     data.qpos[:] = execution.qpos[-1]
     mujoco.mj_kinematics(model, data)
     root = data.xpos[handle.ppe_item.bodies[0]]
+    q_person = execution.qpos[frames][:, np.asarray(handle.human.qpos)]
+    margin = person_balance(execution.plan.subject.anthropometry, q_person).worst_margin
     return TrialScores(scores, lambda_setup, first, last, execution.off_body,
-                       in_bin(root, robot_bin()), bool(execution.safety.safe))
+                       in_bin(root, robot_bin()), bool(execution.safety.safe), margin)
