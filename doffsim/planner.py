@@ -33,7 +33,7 @@ from doffsim.pipelines.support import build_support, solve_support, support_plan
 from doffsim.pipelines.transfer import build_transfer, solve_transfer, transfer_plan
 from doffsim.plan.plan import MAX_SEGMENT, VARIANTS, Plan
 from doffsim.process.processed import ProcessedSegment, process_demonstration
-from doffsim.processes import spawn_context, worker_setup
+from doffsim.processes import spawned_pool
 from doffsim.validation import FrozenMap, check_count, real_scalar, require
 
 
@@ -228,7 +228,7 @@ def _plan_variants(processed: ProcessedSegment, segment: int, settings: PlannerS
     # (spawned: a forked copy of a process running rollout threads can hang),
     # each with a context of its own. Leaving the block terminates them (a
     # Ctrl-C here stops the run at once; the workers ignore SIGINT).
-    with spawn_context().Pool(workers - 1, initializer=worker_setup) as pool:
+    with spawned_pool(workers - 1) as pool:
         futures = [pool.apply_async(_plan_variant, (processed, segment, settings, v, nthread))
                    for v in variants[1:]]
         first = _plan_variant(processed, segment, settings, variants[0], nthread, context)

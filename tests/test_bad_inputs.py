@@ -614,7 +614,8 @@ def test_ctrl_c_in_the_cli_is_one_line_and_exit_130(monkeypatch, capsys, tmp_pat
 
 
 @pytest.mark.skipif(not hasattr(signal, "SIGINT") or os.name != "posix", reason="POSIX signals")
-def test_ctrl_c_during_a_study_with_workers_prints_no_traceback(tmp_path):
+@pytest.mark.parametrize("after", [1.0, 4.0])  # the workers still starting; at work
+def test_ctrl_c_during_a_study_with_workers_prints_no_traceback(tmp_path, after):
     out = tmp_path / "study"
     command = [sys.executable, "-m", "doffsim.cli", "experiment", "--subjects", "2", "--tasks",
                "goggles", "--jobs", "2", "--no-record", "--population", "2", "--iterations", "1",
@@ -628,7 +629,7 @@ def test_ctrl_c_during_a_study_with_workers_prints_no_traceback(tmp_path):
     deadline = time.monotonic() + 120
     while not (out / "config.json").exists() and time.monotonic() < deadline:
         time.sleep(0.2)
-    time.sleep(4.0)  # the two workers are spawned and at work
+    time.sleep(after)  # the two workers are spawned and importing doffsim, or at work
     os.killpg(process.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole group
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err

@@ -340,3 +340,28 @@ def test_every_default_study_support_motion_keeps_the_person_standing(task, stud
                                       motion.nominal_balance.margins)
         lower, upper = motion.balance.model.jnt_range.T
         assert np.all((frames >= lower - 1e-12) & (frames <= upper + 1e-12)), where
+
+
+def test_recordings_show_the_balance_the_study_scores(tmp_path):
+    """The recording's margin series is the scene's, and equals the human-only model's."""
+    import pyarrow as pa
+    import rerun as rr
+
+    from doffsim.study.recordings import record_demonstration
+    from doffsim.study.scope import person_balance
+
+    demo = generate_demonstration("goggles", subject_from_name("p50-male"))
+    path = tmp_path / "g.rrd"
+    record_demonstration(path, demo, process_demonstration(demo), 0.1)
+    values = []
+    for chunk in rr.chunk.RrdReader(path).stream().to_chunks():
+        if chunk.entity_path == "/metrics/balance/com_margin":
+            batch = chunk.to_record_batch()
+            if "Scalars:scalars" in batch.schema.names:  # (the series' style is a chunk too)
+                column = batch.column("Scalars:scalars")
+                assert not pa.types.is_duration(column.type)
+                values += [row[0] for row in column.to_pylist()]
+    # Where the person stands in the scene (the stance, the robot's frame)
+    # does not change how well they stand.
+    expected = person_balance(demo.subject.anthropometry, demo.full_qpos()).margins
+    np.testing.assert_allclose(values, expected, atol=1e-9)

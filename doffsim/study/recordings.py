@@ -15,10 +15,12 @@ from doffsim.demo.replay import demonstration_scene
 from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError
 from doffsim.execute.execution import Execution
+from doffsim.metrics.balance import BALANCE_MARGIN, BodyBalance
 from doffsim.metrics.scene_metrics import effort_series, hands_to_face_series
 from doffsim.paths import write_atomically
 from doffsim.plan.plan import Plan
 from doffsim.process.processed import ProcessedSegment
+from doffsim.scene.names import HUMAN_PREFIX
 from doffsim.viz.record import SceneRecorder
 from doffsim.viz.video import demonstration_clip, execution_clip, write_side_by_side
 
@@ -27,8 +29,10 @@ def record_condition(path: Path, model, handle, times, qpos, *, eps_d: float,
                      markers: dict, stance, part_poses=None) -> Path:
     """One condition as a Rerun recording.
 
-    The scene over time, λ's face distance and the REBA score as series, ε_d
-    as a reference line, event markers and the stance.
+    The scene over time, λ's face distance, the REBA score and the person's
+    balance margin (the centre of mass inside the feet's support polygon,
+    ``doffsim.metrics.balance``) as series, ε_d and the balance margin asked
+    for as reference lines, event markers and the stance.
 
     Args:
         path: The ``.rrd`` file.
@@ -44,6 +48,7 @@ def record_condition(path: Path, model, handle, times, qpos, *, eps_d: float,
     """
     face = hands_to_face_series(model, handle, times, qpos)
     reba = effort_series(model, handle, times, qpos, "reba")
+    balance = BodyBalance(model, prefix=HUMAN_PREFIX).check(np.asarray(qpos))
     with SceneRecorder(model, path, recording_id=path.stem) as recorder:
         recorder.log_frames(times, qpos)
         if part_poses is not None:
@@ -51,6 +56,8 @@ def record_condition(path: Path, model, handle, times, qpos, *, eps_d: float,
         recorder.log_series("hands_to_face/distance", face.times, face.values)
         recorder.log_reference_line("hands_to_face/epsilon_d", eps_d, times=face.times)
         recorder.log_series("effort/reba", reba.times, reba.values)
+        recorder.log_series("balance/com_margin", np.asarray(times), balance.margins)
+        recorder.log_reference_line("balance/required", BALANCE_MARGIN, times=np.asarray(times))
         for name, (t, labels) in markers.items():
             if len(t):
                 recorder.log_markers(name, t, labels)

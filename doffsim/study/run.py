@@ -26,7 +26,7 @@ from doffsim.demo.subjects import simulated_subjects
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.npzio import doffsim_version
 from doffsim.paths import check_output_path, read_json, write_text_atomically
-from doffsim.processes import spawn_context, worker_setup
+from doffsim.processes import spawned_pool
 from doffsim.study import report
 from doffsim.study.config import UNIT_SECONDS, StudyConfig
 from doffsim.study.recordings import merge_recordings
@@ -272,7 +272,7 @@ def run_study(
                 for args in todo:
                     finished(_work(args))
             else:
-                with spawn_context().Pool(jobs, initializer=worker_setup) as pool:
+                with spawned_pool(jobs) as pool:
                     for result in pool.imap_unordered(_work, todo):
                         finished(result)
         finally:
