@@ -226,6 +226,8 @@ class _PlanRunner:
         self.model, self.handle = context.scene(
             plan.subject.anthropometry, plan.stance, ppe=plan.task, tools=plan.tools)
         model = self.model
+        #: Physics steps per frame period.
+        self.per_frame = max(round(self.frame / model.opt.timestep), 1)
         self.data = mujoco.MjData(model)
         self.handle.reset(model, self.data)
         ties = self.handle.ppe_item.ties if self.handle.ppe_item is not None else {}
@@ -319,9 +321,8 @@ class _PlanRunner:
         """The robot holds still while the person's hands withdraw; the clock held at ``t``."""
         seconds, self.handover.pause = self.handover.pause, 0.0
         n = max(round(seconds / self.frame), 1)
-        per_frame = max(round(self.frame / self.model.opt.timestep), 1)
         for j in range(1, n + 1):
-            for _ in range(per_frame):
+            for _ in range(self.per_frame):
                 self.servos.set(self.data, *targets())  # the person's target runs on
                 self.step()
             self._record(t + self.shift + j * self.frame, out_times, out_qpos, None)
@@ -352,8 +353,7 @@ class _PlanRunner:
         execution clock], which advances.
         """
         n = max(round(seconds / self.frame), 1)
-        dt = self.model.opt.timestep
-        per_frame = max(round(self.frame / dt), 1)
+        dt, per_frame = self.model.opt.timestep, self.per_frame
         handover = self.handover
         human = human1
         for k in range(n):
@@ -501,8 +501,7 @@ class _PlanRunner:
                 else:  # stopped where the grip failed
                     end = self.setup_start + 1
                 setup_frames = (self.setup_start, max(end, self.setup_start + 1))
-        dt = model.opt.timestep
-        per_frame = max(round(frame / dt), 1)
+        dt, per_frame = model.opt.timestep, self.per_frame
         for k in range(1, round(SETTLE / frame) + 1):
             for _ in range(per_frame):
                 self.step()

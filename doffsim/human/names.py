@@ -68,6 +68,8 @@ BODIES = (
     *(f"{side}_{part}" for side in SIDES for part in ("upper_arm", "forearm", "hand")),
     *(f"{side}_{part}" for side in SIDES for part in ("thigh", "shank", "foot")),
 )
+#: The feet, the bodies the person stands on (:data:`SIDES` order).
+FEET = tuple(f"{side}_foot" for side in SIDES)
 
 #: Face points over the mucous membranes (eyes, nose, mouth, ears): the
 #: face side of the hands-to-face distance (thesis eq. 4.1).

@@ -24,9 +24,8 @@ import numpy as np
 
 from doffsim.errors import DoffsimError
 from doffsim.human import names
+from doffsim.human.names import FEET
 
-#: The feet (unprefixed body names), ``names.SIDES`` order.
-FEET = tuple(f"{side}_foot" for side in names.SIDES)
 #: Gain of the balance limit: the fraction of the distance to the margin a
 #: step may close (as mink's collision avoidance gain; a linearised
 #: constraint, so less than 1).
@@ -100,6 +99,10 @@ class SupportPolygonLimit(mink.Limit):
         """
         return self.distances(data.subtree_com[self.root, :2], self.step(data))
 
+    def near_edges(self, distances: np.ndarray) -> np.ndarray:
+        """The edges (k,) whose distances [m] (:meth:`com_distances`) are within the step band."""
+        return distances < self.margin + self.step_band
+
     def compute_qp_inequalities(self, configuration: mink.Configuration,
                                 dt: float) -> mink.Constraint:
         """``G Δq <= h``: one row per edge (``dt`` unused: a position limit)."""
@@ -109,10 +112,10 @@ class SupportPolygonLimit(mink.Limit):
         for foot in self.feet:
             mujoco.mj_jacBody(model, data, self._foot_jac, None, foot)
             J_step += 0.5 * self._foot_jac
-        d = self.distances(data.subtree_com[self.root, :2], self.step(data))
+        d = self.com_distances(data)
         G = -self.normals @ (self._jac[:2] - J_step[:2])
         h = self.gain * (d - self.margin)
-        near = d < self.margin + self.step_band
+        near = self.near_edges(d)
         if near.any():  # the feet step out over the edges the COM nears, never back in
             G = np.vstack([G, self.normals[near] @ J_step[:2]])
             h = np.concatenate([h, np.zeros(int(near.sum()))])

@@ -135,11 +135,12 @@ class BodyIK:
         self._T_world_feet_rest = [
             self.configuration.get_transform_frame_to_world(foot, "body").as_matrix()
             for foot in FEET]
-        stance = mink.RelativeFrameTask(FEET[0], "body", FEET[1], "body",
-                                        position_cost=FOOT_COST, orientation_cost=FOOT_COST,
-                                        lm_damping=1.0)
-        stance.set_target(self.configuration.get_transform(FEET[0], "body", FEET[1], "body"))
-        self.feet.append(stance)
+        #: The feet's placement to each other, kept as they step.
+        self.stance = mink.RelativeFrameTask(FEET[0], "body", FEET[1], "body",
+                                             position_cost=FOOT_COST,
+                                             orientation_cost=FOOT_COST, lm_damping=1.0)
+        self.stance.set_target(self.configuration.get_transform(FEET[0], "body", FEET[1],
+                                                                "body"))
         cost = np.empty(model.nv)
         for j, name in enumerate(names.JOINTS):
             if name in names.ROOT_JOINTS:
@@ -158,7 +159,7 @@ class BodyIK:
         self.polygon = self.balance.at(q0)[1]
         #: Puts the feet back flat on the floor (where they stand at ``q0``, or stepped).
         self.planted = PlantedFeet(model, q0)
-        feet0 = np.mean([self.balance.data.xpos[model.body(f).id, :2] for f in FEET], axis=0)
+        feet0 = self.balance.feet_centre(q0)
         self.limits = [JointBoxLimit(model, dict(zip(names.JOINTS, 2.0 * PERSON_JOINT_SPEEDS,
                                                      strict=True))),
                        SupportPolygonLimit(model, self.polygon, feet0, IK_BALANCE_MARGIN,
@@ -175,17 +176,17 @@ class BodyIK:
             The trajectory and the worst position [m] and rotation [rad] errors.
         """
         out, worst_p, worst_r = [], 0.0, 0.0
-        tasks = [self.body, *self.feet, self.posture]
+        tasks = [self.body, *self.feet, self.stance, self.posture]
         configuration, balance = self.configuration, self.limits[1]
         planted = [T[:2, 3] for T in self._T_world_feet_rest]
         stepping = np.zeros(2, dtype=bool)
-        for foot in self.feet[:2]:  # standing where they are
+        for foot in self.feet:  # standing where they are
             foot.set_position_cost(FOOT_COST)
         for T in targets:
             self.body.set_target(mink.SE3.from_matrix(T))
             # The feet stand where they last stepped to, flat at their rest height.
             for foot, T_rest, xy in zip(self.feet, self._T_world_feet_rest, planted,
-                                        strict=False):
+                                        strict=True):
                 T_now = T_rest.copy()
                 T_now[:2, 3] = xy
                 foot.set_target(mink.SE3.from_matrix(T_now))
@@ -196,13 +197,13 @@ class BodyIK:
                         and np.linalg.norm(error[3:]) < IK_ROTATION_TOLERANCE):
                     break
                 # Step along the normals of the edges the centre of mass nears.
-                near = balance.com_distances(configuration.data) < IK_BALANCE_MARGIN + STEP_TRIGGER
+                near = balance.near_edges(balance.com_distances(configuration.data))
                 steps = np.abs(balance.normals[near]).max(axis=0, initial=0.0) > STEP_ALIGNMENT
                 stepped |= bool(steps.any())
                 if not np.array_equal(steps, stepping):  # the feet's costs change
                     stepping = steps
                     cost = np.where(steps, STEP_COST, FOOT_COST)
-                    for foot in self.feet[:2]:
+                    for foot in self.feet:
                         foot.set_position_cost([cost[0], cost[1], FOOT_COST])
                 velocity = solve_ik_velocity(configuration, tasks, IK_DT, IK_DAMPING,
                                              self.limits)
@@ -210,10 +211,10 @@ class BodyIK:
             if stepped:  # the feet land where the step took them
                 planted = [configuration.get_transform_frame_to_world(
                     foot, "body").translation()[:2] for foot in FEET]
-            error = self.body.compute_error(self.configuration)
+            error = self.body.compute_error(configuration)
             worst_p = max(worst_p, float(np.linalg.norm(error[:3])))
             worst_r = max(worst_r, float(np.linalg.norm(error[3:])))
-            out.append(self.configuration.q.copy())
+            out.append(configuration.q.copy())
         return np.array(out), worst_p, worst_r
 
     def body_pose(self, q: np.ndarray, body: str) -> np.ndarray:

@@ -7,9 +7,9 @@ hull of the feet's contact with the floor. :class:`BodyBalance` reads both
 from a model holding the doffsim human (``doffsim.human.model.build_human``
 or a scene with it attached):
 
-* the COM is the mass-weighted mean of the human's bodies' centres of mass
-  (``xipos``, ``body_mass``; every body under the human's root body, and
-  nothing else in the model: not the robot, not the PPE);
+* the COM is MuJoCo's centre of mass of the subtree of the human's root
+  body (``subtree_com``: every human body, and nothing else in the model:
+  not the robot, not the PPE);
 * the support polygon is the convex hull, in the floor plane, of the soles:
   the bottom faces of the feet's collision boxes (``doffsim.human.model``:
   one box per foot, heel to toe, its bottom face, local −z, the sole);
@@ -31,9 +31,10 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
 from doffsim.errors import DoffsimError, unknown_name
-from doffsim.human import names
+from doffsim.human.names import FEET
 
 #: Static stability margin [m]: the COM's floor projection must stay at least
 #: this far inside the support polygon. A doffsim choice: quiet standing sways
@@ -48,9 +49,6 @@ BALANCE_MARGIN = 0.02
 #: lifted heel or toe (a doffsim choice: the scale of the PPE contacts'
 #: tolerated penetration, 2-5 mm).
 FLOOR_CONTACT = 0.005
-#: The feet (unprefixed body names), ``names.SIDES`` order.
-FEET = tuple(f"{side}_foot" for side in names.SIDES)
-
 _BOX = int(mujoco.mjtGeom.mjGEOM_BOX)
 #: The 4 corners of a unit box's bottom face (its sole), as signs of its half sizes (4, 3).
 _SOLE = np.array([[sx, sy, -1.0] for sx in (-1, 1) for sy in (-1, 1)])
@@ -63,26 +61,20 @@ class BalanceError(DoffsimError):
 def convex_hull(points: np.ndarray) -> np.ndarray:
     """The convex hull (k, 2) of floor points (m, 2) [m], counter-clockwise, no repeats.
 
-    Andrew's monotone chain; collinear points on an edge are dropped. Fewer
-    than three distinct points give them back (a segment or a point).
+    Qhull's (``scipy.spatial.ConvexHull``), from its lowest-x (then lowest-y)
+    vertex; collinear points on an edge are dropped. Fewer than three
+    distinct points give them back, and points on one line the line's two
+    ends (a segment or a point).
     """
     pts = np.unique(np.round(np.asarray(points, dtype=float), 12), axis=0)  # sorted by x, y
     if len(pts) < 3:
         return pts
-
-    def half(ordered: np.ndarray) -> list[np.ndarray]:
-        chain: list[np.ndarray] = []
-        for p in ordered:
-            while len(chain) >= 2:
-                a, b = chain[-2], chain[-1]
-                if (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) > 1e-15:
-                    break
-                chain.pop()
-            chain.append(p)
-        return chain
-
-    lower, upper = half(pts), half(pts[::-1])
-    return np.array(lower[:-1] + upper[:-1])
+    try:
+        vertices = ConvexHull(pts).vertices  # counter-clockwise in 2-D
+    except QhullError:  # all on one line
+        return pts[[0, -1]]
+    first = min(range(len(vertices)), key=lambda i: tuple(pts[vertices[i]]))
+    return pts[np.roll(vertices, -first)]
 
 
 def signed_distance(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
@@ -221,17 +213,10 @@ class BodyBalance:
         bodies = [model.body(b).name for b in range(model.nbody)]
         if prefix + root not in bodies:
             raise unknown_name("body", prefix + root, bodies)
-        root_id = model.body(prefix + root).id
-        subtree = [root_id]
-        for b in range(root_id + 1, model.nbody):  # parents come before children
-            if int(model.body_parentid[b]) in subtree:
-                subtree.append(b)
-        #: The human's bodies (ids) and their masses [kg].
-        self.bodies = np.array(subtree)
-        self.mass = model.body_mass[self.bodies].copy()
-        self.mass.setflags(write=False)
+        #: The person's root body: MuJoCo's ``subtree_com`` of it is the COM.
+        self.root = model.body(prefix + root).id
         #: Total mass of the person [kg].
-        self.total_mass = float(self.mass.sum())
+        self.total_mass = float(model.body_subtreemass[self.root])
         feet = []
         for foot in FEET:
             if prefix + foot not in bodies:
@@ -244,23 +229,32 @@ class BodyBalance:
             feet.append(geoms)
         #: Per foot, its collision boxes (geom ids).
         self.foot_geoms = tuple(tuple(g) for g in feet)
+        #: The feet bodies (ids), :data:`FEET` order.
+        self.feet = np.array([model.body(prefix + foot).id for foot in FEET])
+        self._soles = np.array([g for geoms in self.foot_geoms for g in geoms])
+        #: Each sole's corners in its geom's frame (g, 4, 3) [m].
+        self._corners = _SOLE[None] * model.geom_size[self._soles][:, None, :]
 
     def _forward(self, q: np.ndarray) -> None:
         data = self.data
         data.qpos[:] = q
         mujoco.mj_kinematics(self.model, data)
+        mujoco.mj_comPos(self.model, data)
 
     def com(self) -> np.ndarray:
         """The whole-body COM (3,) [m, world] at the data's current kinematics."""
-        xipos = self.data.xipos[self.bodies]
-        return self.mass @ xipos / self.total_mass
+        return self.data.subtree_com[self.root].copy()
 
     def sole_corners(self) -> np.ndarray:
         """The corners (4 g, 3) [m, world] of the feet's soles, current kinematics."""
-        model, data = self.model, self.data
-        return np.concatenate([data.geom_xpos[g] + (_SOLE * model.geom_size[g])
-                               @ data.geom_xmat[g].reshape(3, 3).T
-                               for geoms in self.foot_geoms for g in geoms])
+        data = self.data
+        return np.concatenate([data.geom_xpos[g] + local @ data.geom_xmat[g].reshape(3, 3).T
+                               for g, local in zip(self._soles, self._corners, strict=True)])
+
+    def feet_centre(self, q: np.ndarray) -> np.ndarray:
+        """The feet bodies' mean position at joint values ``q`` (nq,) [m, floor plane] (2,)."""
+        self._forward(q)
+        return self.data.xpos[self.feet, :2].mean(axis=0)
 
     def support_polygon(self) -> np.ndarray:
         """The support polygon (k, 2) [m, floor plane], counter-clockwise, current kinematics."""
@@ -283,18 +277,15 @@ class BodyBalance:
             raise BalanceError(
                 f"a trajectory must be (n, {self.model.nq}) joint values; got {q.shape}")
         n = q.shape[0]
-        model, data = self.model, self.data
-        geoms = [g for foot in self.foot_geoms for g in foot]
-        xipos, xpos, xmat = np.empty((n, len(self.bodies), 3)), np.empty((n, len(geoms), 3)), \
-            np.empty((n, len(geoms), 3, 3))
+        data, soles = self.data, self._soles
+        coms, xpos, xmat = np.empty((n, 3)), np.empty((n, len(soles), 3)), \
+            np.empty((n, len(soles), 3, 3))
         for i, qi in enumerate(q):  # the kinematics per frame, the rest at once
             self._forward(qi)
-            xipos[i], xpos[i] = data.xipos[self.bodies], data.geom_xpos[geoms]
-            xmat[i] = data.geom_xmat[geoms].reshape(-1, 3, 3)
-        coms = np.einsum("b,nbk->nk", self.mass, xipos) / self.total_mass
-        local = _SOLE[None] * model.geom_size[geoms][:, None, :]  # (g, 4, 3)
-        corners = (xpos[:, :, None, :] + np.einsum("ngij,gcj->ngci", xmat, local)).reshape(
-            n, -1, 3)
+            coms[i], xpos[i] = data.subtree_com[self.root], data.geom_xpos[soles]
+            xmat[i] = data.geom_xmat[soles].reshape(-1, 3, 3)
+        corners = (xpos[:, :, None, :] + np.einsum("ngij,gcj->ngci", xmat, self._corners)
+                   ).reshape(n, -1, 3)
         margins = hull_signed_distance(coms[:, :2], corners[..., :2])
         low, high = corners[..., 2].min(axis=1), corners[..., 2].max(axis=1)
         for array in (margins, coms, low, high):

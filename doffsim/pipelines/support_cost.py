@@ -2,7 +2,7 @@
 
 Candidates are smooth offsets (zero at the critical points, §6.0.2) of the
 hips and knees (the pelvis and the ankles follow so that the feet stay flat
-where they stand: :class:`doffsim.ik.human_body.PlantedFeet`, of which
+where they stand: :class:`doffsim.ik.feet.PlantedFeet`, of which
 :meth:`doffsim.ik.human_body.BodyIK.offset_map` is the first-order part),
 the trunk, the neck and the arms. Each is rolled out in the planning model
 (``doffsim.pipelines.planning_model``: only the person moves, servos, no
@@ -121,8 +121,7 @@ class SupportCost:
         self.mass = np.array([human.body_mass[human.body(name).id] for name in self.bodies])
         self.ipos = np.array([human.body_ipos[human.body(name).id] for name in self.bodies])
         self.polygon = setup.balance.at(setup.q_nominal[0])[1]
-        data = setup.balance.data  # at the nominal's start: where the feet stand [m, stance]
-        self.feet0 = np.mean([data.xpos[human.body(foot).id, :2] for foot in FEET], axis=0)
+        self.feet0 = setup.balance.feet_centre(setup.q_nominal[0])  # [m, stance]
         self.T_stance_world = geometry.inverse(stance_to_world(setup.stance))
         # The nominal's rollout: where the feet are (servo lag moves them a
         # little; the cost is what a candidate adds), and the clearances at
@@ -223,10 +222,11 @@ class SupportCost:
         item = np.maximum(np.minimum(self.item_d0, ITEM_CLEARANCE)
                           - self._item_distance(a, b), 0.0)
         # Feet [m²]: how far a candidate moves the feet from the nominal's.
-        drift = ((self._feet(sens) - self.feet_nominal) ** 2).sum(axis=-1).mean(axis=(1, 2))
+        feet = self._feet(sens)
+        drift = ((feet - self.feet_nominal) ** 2).sum(axis=-1).mean(axis=(1, 2))
         # Balance [m²]: how far the COM comes closer than IK_BALANCE_MARGIN to
         # the support polygon's edge, squared, mean over frames.
-        short = np.maximum(IK_BALANCE_MARGIN - self.com_margin(poses, self._feet(sens)), 0.0)
+        short = np.maximum(IK_BALANCE_MARGIN - self.com_margin(poses, feet), 0.0)
         balance = (short**2).mean(axis=1)
         # Joint speed above the person's limits [ratio²] and acceleration [(rad/s²)²].
         speed = np.abs(np.diff(q, axis=1)) / self.dt / PERSON_JOINT_SPEEDS
