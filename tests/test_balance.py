@@ -9,6 +9,7 @@ import pytest
 from doffsim.context import RunContext
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.subjects import simulated_subjects, subject_from_name
+from doffsim.errors import InvalidValueError
 from doffsim.human import names
 from doffsim.human.anthropometry import ANKLE_FROM_HEEL_FRACTION
 from doffsim.human.model import HIP_CENTRE_FRACTION, build_human
@@ -365,3 +366,15 @@ def test_recordings_show_the_balance_the_study_scores(tmp_path):
     # does not change how well they stand.
     expected = person_balance(demo.subject.anthropometry, demo.full_qpos()).margins
     np.testing.assert_allclose(values, expected, atol=1e-9)
+
+
+def test_bad_joint_values_and_models_are_named(person):
+    _, model, balance = person
+    with pytest.raises(InvalidValueError, match="model must be a MjModel"):
+        BodyBalance("a model")
+    with pytest.raises(InvalidValueError, match="finite"):
+        balance.check(np.full((2, model.nq), np.nan))
+    with pytest.raises(BalanceError, match=r"\(n, 28\) of joint values"):
+        balance.check(np.zeros((0, model.nq)))
+    with pytest.raises(BalanceError, match=r"\(28,\) of joint values"):
+        balance.at(np.zeros(5))

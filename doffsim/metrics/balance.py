@@ -35,6 +35,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from doffsim.errors import DoffsimError, unknown_name
 from doffsim.human.names import FEET
+from doffsim.validation import real_array, require
 
 #: Static stability margin [m]: the COM's floor projection must stay at least
 #: this far inside the support polygon. A doffsim choice: quiet standing sways
@@ -208,6 +209,9 @@ class BodyBalance:
     """
 
     def __init__(self, model: mujoco.MjModel, prefix: str = "", root: str = "human") -> None:
+        require("model", model, mujoco.MjModel, "MjModel with the doffsim human")
+        require("prefix", prefix, str)
+        require("root", root, str)
         self.model = model
         self.data = mujoco.MjData(model)
         bodies = [model.body(b).name for b in range(model.nbody)]
@@ -235,6 +239,17 @@ class BodyBalance:
         #: Each sole's corners in its geom's frame (g, 4, 3) [m].
         self._corners = _SOLE[None] * model.geom_size[self._soles][:, None, :]
 
+    def _joints(self, q: object, frames: bool) -> np.ndarray:
+        """``q`` as finite joint values, (nq,) or (n >= 1, nq) with ``frames``."""
+        nq = self.model.nq
+        expected = f"an array (n, {nq}) of joint values" if frames else \
+            f"an array ({nq},) of joint values"
+        q = real_array("q", q, expected)
+        ok = q.ndim == 2 and q.shape[0] >= 1 and q.shape[1] == nq if frames else q.shape == (nq,)
+        if not ok:
+            raise BalanceError(f"q must be {expected} [rad; m]; got shape {q.shape}")
+        return q
+
     def _forward(self, q: np.ndarray) -> None:
         data = self.data
         data.qpos[:] = q
@@ -253,7 +268,7 @@ class BodyBalance:
 
     def feet_centre(self, q: np.ndarray) -> np.ndarray:
         """The feet bodies' mean position at joint values ``q`` (nq,) [m, floor plane] (2,)."""
-        self._forward(q)
+        self._forward(self._joints(q, frames=False))
         return self.data.xpos[self.feet, :2].mean(axis=0)
 
     def support_polygon(self) -> np.ndarray:
@@ -262,7 +277,7 @@ class BodyBalance:
 
     def at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """COM (3,) [m], support polygon (k, 2) [m] and margin [m] at joint values ``q`` (nq,)."""
-        self._forward(q)
+        self._forward(self._joints(q, frames=False))
         com, polygon = self.com(), self.support_polygon()
         return com, polygon, float(signed_distance(com[:2], polygon))
 
@@ -271,11 +286,9 @@ class BodyBalance:
 
         Raises:
             BalanceError: If ``q`` is not (n, nq) with n >= 1.
+            InvalidValueError: If it holds anything but finite numbers.
         """
-        q = np.asarray(q, dtype=float)
-        if q.ndim != 2 or q.shape[1] != self.model.nq or q.shape[0] == 0:
-            raise BalanceError(
-                f"a trajectory must be (n, {self.model.nq}) joint values; got {q.shape}")
+        q = self._joints(q, frames=True)
         n = q.shape[0]
         data, soles = self.data, self._soles
         coms, xpos, xmat = np.empty((n, 3)), np.empty((n, len(soles), 3)), \
