@@ -27,7 +27,17 @@ from doffsim.demo import (
     save_demonstration,
     simulated_subjects,
 )
+from doffsim.demo.behaviour import (
+    Behaviour,
+    BehaviourRates,
+    FaceTouch,
+    ItemBehaviour,
+    draw_behaviour,
+    load_behaviour_rates,
+)
+from doffsim.demo.face_touch import TouchRecord
 from doffsim.demo.generate import generate_demonstration
+from doffsim.demo.techniques import TECHNIQUES
 from doffsim.ergonomics import (
     PostureExtractor,
     RebaCostField,
@@ -82,14 +92,19 @@ __version__ = "0.1.0"
 
 __all__ = [
     "PPE_ITEMS",
+    "TECHNIQUES",
     "Anthropometry",
     "BalanceCheck",
+    "Behaviour",
+    "BehaviourRates",
     "BodyBalance",
     "Demonstration",
     "DoffsimError",
     "Execution",
     "ExecutionChecks",
+    "FaceTouch",
     "InvalidValueError",
+    "ItemBehaviour",
     "ModelError",
     "Plan",
     "PlannerSettings",
@@ -110,6 +125,7 @@ __all__ = [
     "StudyConfig",
     "StudyRow",
     "Subject",
+    "TouchRecord",
     "UnknownNameError",
     "__version__",
     "build_human",
@@ -123,6 +139,7 @@ __all__ = [
     "choose_plan",
     "closure_residual",
     "demonstration_clip",
+    "draw_behaviour",
     "effort_from_trajectory",
     "effort_score",
     "evaluated",
@@ -133,6 +150,7 @@ __all__ = [
     "hands_to_face_from_trajectory",
     "hands_to_face_score",
     "legibility",
+    "load_behaviour_rates",
     "load_demonstration",
     "load_plan",
     "manipulability",

@@ -23,6 +23,7 @@ from doffsim.context import RunContext
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.io import load_demonstration, save_demonstration
 from doffsim.demo.subjects import subject_from_name
+from doffsim.demo.techniques import check_technique, parse_techniques
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.evaluate import candidate_table, evaluated
 from doffsim.execute.execution import execute_plan
@@ -189,13 +190,16 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         raise unknown_name("PPE item", args.task, PPE_ITEMS)
     _count("--seed", args.seed, 0, 2**63 - 1)
     check_writable(args.out, "demonstration file (--out)")
+    technique = None if args.technique is None else check_technique(args.task, args.technique)
     subject = _subject(args.subject, args.seed)
-    demo = generate_demonstration(args.task, subject)
+    demo = generate_demonstration(args.task, subject, technique=technique)
     path = save_demonstration(demo, args.out)
     phases = segment_demonstration(demo)
     print(
         f"demo: {args.task} by {subject.name} ({subject.anthropometry.sex}, "
-        f"{subject.anthropometry.stature:.3f} m), {demo.n_frames} frames over "
+        f"{subject.anthropometry.stature:.3f} m), technique {demo.technique}, "
+        f"{sum(t.reached for t in demo.face_touches)} face touch(es), "
+        f"{demo.n_frames} frames over "
         f"{demo.duration:.2f} s, {len(demo.grasp_events)} grasp events, {len(phases)} "
         f"manipulation phase(s); item off the body at the end: "
         f"{not bool(demo.ppe_state[ON_BODY][-1])}"
@@ -271,9 +275,12 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
     tasks = _names("--tasks", args.tasks, PPE_ITEMS) if args.tasks is not None else PPE_ITEMS
+    techniques = {} if args.technique is None else parse_techniques(args.technique)
     config = StudyConfig(subjects=args.subjects, tasks=tasks, seed=args.seed, eps_d=args.eps_d,
                          eps_e=args.eps_e, population=args.population,
-                         iterations=args.iterations, record=not args.no_record)
+                         iterations=args.iterations, record=not args.no_record,
+                         behaviour=args.behaviour,
+                         techniques=tuple(sorted(techniques.items())))
     _count("--jobs", args.jobs, 1)
     if args.out is not None and not args.out.strip():
         raise InvalidValueError("--out '': name the study's folder, e.g. results/run1")
@@ -380,6 +387,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--seed", type=int, default=0, help="population / style seed (default 0)")
     demo.add_argument("--out", default="demo.npz", help="output file (default demo.npz)")
+    demo.add_argument("--technique", default=None,
+                      help="doffing technique instead of the subject's (e.g. front_grab; "
+                      "doffsim.demo.techniques)")
     demo.set_defaults(run=_cmd_demo)
 
     plan = commands.add_parser(
@@ -424,6 +434,12 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.add_argument("--population", type=int, default=16, help="CEM population (16)")
     experiment.add_argument("--iterations", type=int, default=4, help="CEM iterations (4)")
     experiment.add_argument("--no-record", action="store_true", help="skip Rerun recordings")
+    experiment.add_argument("--behaviour", default="observed",
+                            help="observed (default: techniques and face touches drawn from "
+                            "models/human/behaviour.csv) or clean (guideline techniques, no "
+                            "events)")
+    experiment.add_argument("--technique", default=None, metavar="ITEM=NAME[,ITEM=NAME]",
+                            help="force a technique for every subject, e.g. goggles=front_grab")
     experiment.add_argument("--video", action="store_true",
                             help="also render videos/<item>.mp4: the first subject, unassisted "
                                  "and assisted side by side (about a minute per item)")

@@ -421,14 +421,18 @@ def subject_to_header(subject: Subject) -> dict[str, Any]:
     """A subject's header object.
 
     ``{"name", "seed", "anthropometry": {<every Anthropometry field>},
-    "style": {"speed", "pause", "noise", "tremor"}}`` (lengths [m], mass [kg],
-    pause [s], noise [m], tremor [rad]).
+    "style": {"speed", "pause", "noise", "tremor"}, "behaviour": {<item>:
+    {"technique", "face_touches": [[time, region, side], ...]}}}`` (lengths
+    [m], mass [kg], pause [s], noise [m], tremor [rad], time [s]).
     """
+    from doffsim.demo import behaviour  # (see subject_from_header)
+
     return {
         "name": subject.name,
         "seed": subject.seed,
         "anthropometry": dataclasses.asdict(subject.anthropometry),
         "style": dataclasses.asdict(subject.style),
+        "behaviour": behaviour.behaviour_to_json(subject.behaviour),
     }
 
 
@@ -440,6 +444,7 @@ def subject_from_header(h: Header, header: dict[str, Any]) -> Subject:
             type, or the body or style that fails its own checks (chained).
     """
     # Imported here: doffsim.demo imports doffsim.demo.io, which imports this module.
+    from doffsim.demo.behaviour import Behaviour, behaviour_from_json
     from doffsim.demo.types import MotionStyle, Subject
 
     where = h.where
@@ -459,6 +464,9 @@ def subject_from_header(h: Header, header: dict[str, Any]) -> Subject:
     style_values = h.numbers(
         h.get(subject_obj, "style", dict, "subject.style"), style_fields, "subject.style"
     )
+    # Files before the behaviour model carry none: their subjects were clean.
+    behaviour = (behaviour_from_json(subject_obj["behaviour"], f"{where}: subject.behaviour")
+                 if "behaviour" in subject_obj else Behaviour.clean())
     try:
         style = MotionStyle(**style_values)
         return Subject(
@@ -466,6 +474,7 @@ def subject_from_header(h: Header, header: dict[str, Any]) -> Subject:
             anthropometry=anthropometry,
             style=style,
             seed=h.get(subject_obj, "seed", int, "subject.seed"),
+            behaviour=behaviour,
         )
     except DoffsimError as exc:
         raise InvalidValueError(f"{where}: header field 'subject': {exc}") from exc

@@ -58,6 +58,13 @@ CLI_CASES = [
     (["demo", "goggles", "--subject", "p101-female"], "percentile 101"),
     (["demo", "goggles", "--subject", "s99999"], "s99999"),
     (["demo", "goggles", "--seed", "-1"], "--seed -1"),
+    (["demo", "goggles", "--technique", "backflip"], "goggles technique 'backflip' does not "
+     "exist. Available: cdc, front_grab"),
+    (["experiment", "--behaviour", "sloppy"], "behaviour 'sloppy' does not exist. Available: "
+     "clean, observed"),
+    (["experiment", "--technique", "hood=crown"], "hood technique 'crown' does not exist. "
+     "Available: fringe"),
+    (["experiment", "--technique", "goggles"], "ITEM=NAME"),
     (["demo", "goggles", "--out", "/dev/full"], "'/dev/full' is a character device"),
     (["demo", "goggles", "--out", "/dev/null"], "'/dev/null' is a character device"),
     (["demo", "goggles", "--out", ""], "path is empty"),

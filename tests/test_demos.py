@@ -5,7 +5,7 @@ import pytest
 
 from doffsim.demo.checks import check_plausibility
 from doffsim.demo.generate import generate_demonstration
-from doffsim.demo.scripts import SCRIPTS
+from doffsim.demo.scripts import SCRIPTS, TECHNIQUE_SCRIPTS
 from doffsim.demo.types import MotionStyle, Subject
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.names import JOINTS
@@ -21,12 +21,16 @@ def _subject(p, sex, seed=1):
 
 @pytest.fixture(
     scope="module",
-    params=[(t, p, s) for t in SCRIPTS for p, s in SUBJECTS],
-    ids=lambda v: f"{v[0]}-p{v[1]}-{v[2]}",
+    params=[(t, name, p, s) for t in SCRIPTS for name in TECHNIQUE_SCRIPTS[t]
+            for p, s in SUBJECTS],
+    ids=lambda v: f"{v[0]}-{v[1]}-p{v[2]}-{v[3]}",
 )
 def demo(request):
-    task, p, sex = request.param
-    return generate_demonstration(task, _subject(p, sex))
+    """Every technique of every item (``doffsim.demo.techniques``) for p5 female to p95 male."""
+    task, technique, p, sex = request.param
+    demo = generate_demonstration(task, _subject(p, sex), technique=technique)
+    assert demo.technique == technique
+    return demo
 
 
 def test_item_ends_off_the_body(demo):

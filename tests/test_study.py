@@ -53,6 +53,18 @@ def test_files_and_columns(study):
     assert config["study"]["subjects"] == 2 and "mujoco" in config["versions"]
     table = (study / "table.md").read_text()
     assert "6.604" in table and "Wilcoxon" in table  # the thesis' goggles λ beside ours
+    # The behaviour: the switches in config.json, each subject's drawn
+    # technique in every row of its unit, face touches counted where simulated.
+    assert config["study"]["behaviour"] == "observed" and config["study"]["techniques"] == []
+    for row in rows:
+        subject = CONFIG.subject(int(row["subject"][1:]) - 1)
+        assert row["technique"] == subject.behaviour.item(row["task"]).technique, row
+        if row["condition"] == "unassisted":
+            assert row["face_touches"].isdigit(), row
+        else:  # goggles and face shield: no own steps, so no touches simulated
+            assert row["face_touches"] == "", row
+    assert {r["technique"] for r in rows if r["task"] == "goggles"} == {"cdc", "front_grab"}
+    assert "## Techniques and face touches" in table and "front_grab" in table
 
 
 def test_numbers_come_from_the_run(study):

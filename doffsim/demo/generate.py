@@ -12,12 +12,30 @@ with ``doffsim.scene.grasp`` welds, straps snap back, ties break
 from __future__ import annotations
 
 import importlib
+import itertools
 import zlib
 
 import mujoco
 import numpy as np
 
 from doffsim.context import RunContext, context_or_new
+from doffsim.demo.behaviour import BehaviourRates, FaceTouch, load_behaviour_rates
+from doffsim.demo.face_touch import (
+    APPROACH_CHECKED,
+    PATH_SAMPLES,
+    TOUCH_LEGS,
+    TOUCH_MARGIN,
+    TOUCH_OFF,
+    TOUCH_RETRIES,
+    TOUCH_SEED,
+    TOUCH_VIA,
+    TouchRecord,
+    arm_angles,
+    arm_geoms,
+    path_is_clear,
+    touch_point,
+    touches_item,
+)
 from doffsim.demo.scripts import script_for
 from doffsim.demo.steps import (
     Event,
@@ -31,6 +49,7 @@ from doffsim.demo.steps import (
     minimum_jerk,
     palm_rotation,
 )
+from doffsim.demo.techniques import check_technique
 from doffsim.demo.types import TREMOR_TIME, Demonstration, Subject, check_seed
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.human import names
@@ -57,7 +76,8 @@ PALM_ORIENTATION_COST = 0.05
 #: as long as that is within this [m] (the weld gives a few cm under load).
 REGRIP_REACH = 0.1
 #: Corrective reaches before a grasp (people correct a reach by sight), and
-#: their duration [s].
+#: their duration [s]; as many again with the hand's orientation free if
+#: those fall short.
 CORRECTIONS = 3
 CORRECTION_SECONDS = 0.3
 
@@ -114,6 +134,13 @@ class _ScriptRunner:
         self.part_bodies = list(handle.ppe_item.bodies)
         self.part_names = tuple(model.body(b).name[len(PPE_PREFIX) :] for b in self.part_bodies)
         self.events: list[GraspEvent] = []
+        self.touches: list[TouchRecord] = []
+        self._item_geoms = np.flatnonzero(np.isin(model.geom_bodyid, self.part_bodies)
+                                          & (model.geom_contype != 0))
+        self._scratch: mujoco.MjData | None = None  # posed for face-touch path checks
+        self._body: mujoco.MjData | None = None  # the IK's body, posed for hand-head gaps
+        self._arm_of = {side: np.array([j in names.arm_joints(side) for j in names.JOINTS])
+                        for side in names.SIDES}
         self.frames: dict[str, list] = {
             "t": [],
             "q": [],
@@ -236,14 +263,17 @@ class _ScriptRunner:
             # (where the part is in the hand now, however far the weld gave).
             grasp(self.data, grasper, step.site, max_distance=REGRIP_REACH, pinch=step.pinch)
             return
-        for _ in range(CORRECTIONS):
-            gap = np.linalg.norm(self.data.site_xpos[hand] - self.data.site_xpos[site])
-            if gap <= GRASP_REACH:
-                break
-            self._move(
-                Move({step.side: at_site(step.site)}, {}, CORRECTION_SECONDS, "correct the reach"),
-                noise=False,
-            )
+        # Corrections with the palm facing the site; where those fall short
+        # (the palm's orientation out of the arm's reach), as many more with
+        # the hand turned as the arm allows. Only a reach that would have
+        # missed changes: a script that reached before reaches the same way.
+        for face in (True, False):
+            for _ in range(CORRECTIONS):
+                gap = np.linalg.norm(self.data.site_xpos[hand] - self.data.site_xpos[site])
+                if gap <= GRASP_REACH:
+                    break
+                self._move(Move({step.side: at_site(step.site, face=face)}, {},
+                                CORRECTION_SECONDS, "correct the reach"), noise=False)
         try:
             grasp(self.data, grasper, step.site, max_distance=GRASP_REACH, pinch=step.pinch)
         except GraspError as exc:
@@ -253,7 +283,109 @@ class _ScriptRunner:
         part = self.model.body(int(self.model.site_bodyid[site])).name[len(PPE_PREFIX) :]
         self.events.append(GraspEvent(self.data.time, grasper, step.site, part, "grasp"))
 
-    def demonstration(self, task: str, stance: Stance) -> Demonstration:
+    # Face touches ------------------------------------------------------------
+    def free_hands(self, next_step: Step | None) -> tuple[str, ...]:
+        """The hands that hold no part and are not about to grasp one."""
+        busy = {next_step.side} if isinstance(next_step, Grasp) else set()
+        return tuple(side for side in names.SIDES if side not in busy
+                     and not held_by(self.data, f"human/{side}"))
+
+    def plan_touch(self, touch: FaceTouch, side: str) -> tuple[np.ndarray, ...] | None:
+        """The arm's servo targets of a touch's way (via, off the face, at the face), or None.
+
+        None if the way is not clear of the worn item (``doffsim.demo.face_touch``).
+        """
+        world = touch_point(self.model, self.data, touch.region, side)
+        forward = self.data.xmat[self.model.body(HUMAN_PREFIX + "head").id].reshape(3, 3)[:, 0]
+        arm = self._arm_of[side]
+        q_back = self.q_target
+        q_via, seed = q_back.copy(), q_back.copy()
+        for q, angles in ((q_via, TOUCH_VIA), (seed, TOUCH_SEED)):
+            for joint, value in arm_angles(side, angles).items():
+                q[names.JOINTS.index(joint)] = value
+        way = [q_via]
+        for standoff in (TOUCH_OFF, 0.0):
+            for _ in range(TOUCH_RETRIES + 1):
+                point = world + standoff * forward
+                goal = self.T_stance_world[:3, :3] @ point + self.T_stance_world[:3, 3]
+                # The posture task keeps the elbow out as at the via posture (off the trunk).
+                result = self.ik.solve(seed, {side: HandTarget(goal)}, posture=q_via,
+                                       max_iterations=400)
+                gap = self._hand_head_gap(result.q, side)
+                if gap >= 0.0:
+                    break
+                standoff += TOUCH_MARGIN - gap  # the hand in the head: aim further out
+            way.append(np.where(arm, result.q, q_back))
+            seed = result.q
+        # The way from the via posture most of the way to the face (the hand's
+        # arrival may land on the item: the reach stops there).
+        s = np.linspace(0.0, 1.0, PATH_SAMPLES)[:, None]
+        path = np.concatenate([way[0] + s * (way[1] - way[0]),
+                               way[1] + APPROACH_CHECKED * s * (way[2] - way[1])])
+        if self._scratch is None:
+            self._scratch = mujoco.MjData(self.model)
+        clear = path_is_clear(self.model, self.data, self._scratch, self.handle.human.qpos, path,
+                              arm_geoms(self.model, side, ("upper_arm", "forearm")),
+                              self._item_geoms)
+        return tuple(way) if clear else None
+
+    def _hand_head_gap(self, q: np.ndarray, side: str) -> float:
+        """Least distance of the hand's collision geoms to the head's at ``q`` [m], < 0 inside."""
+        model = self.ik.model
+        if self._body is None:
+            self._body = mujoco.MjData(model)
+            self._head_geoms = arm_geoms(model, "", ("head",))
+        self._body.qpos[:] = q
+        mujoco.mj_kinematics(model, self._body)
+        fromto = np.zeros(6)
+        return min(mujoco.mj_geomDistance(model, self._body, int(a), int(b), 0.5, fromto)
+                   for a in arm_geoms(model, side, ("hand",)) for b in self._head_geoms)
+
+    def face_touch(self, touch: FaceTouch, side: str, way: tuple[np.ndarray, ...],
+                   rates: BehaviourRates) -> bool:
+        """One touch by the ``side`` hand along ``way`` (:meth:`plan_touch`), recorded.
+
+        Returns:
+            False if the arm met the item on its way out (before the via
+            posture): it went back and the touch did not happen.
+        """
+        speed = self.subject.style.speed
+        start = self.data.time - self.frames["t"][0]
+        arm = self._arm_of[side]
+        q_back = self.q_target.copy()
+        limb = arm_geoms(self.model, side)
+
+        def go(q_from: np.ndarray, q_to: np.ndarray, seconds: float, stop: bool) -> bool:
+            ticks = max(1, round(seconds / speed * RECORD_HZ))
+            for k in range(1, ticks + 1):
+                self.q_target = q_from + minimum_jerk(k / ticks) * (q_to - q_from)
+                self._tick()
+                if stop and touches_item(self.data, limb, self._item_geoms):
+                    # The arm stops where it meets the item (servo targets where it is).
+                    self.q_target = np.where(arm, self.data.qpos[self.handle.human.qpos], q_back)
+                    return True
+            return False
+
+        reach, back = (rates.reach * f for f in TOUCH_LEGS), (rates.back * f for f in TOUCH_LEGS)
+        legs = zip((q_back, *way[:-1]), way, reach, strict=True)
+        q_from, q_to, seconds = next(legs)
+        if go(q_from, q_to, seconds, True):
+            go(self.q_target.copy(), q_back, rates.back * TOUCH_LEGS[0], False)
+            self.touches.append(TouchRecord(start, self.data.time - self.frames["t"][0],
+                                            touch.region, side, reached=False))
+            return False
+        for q_from, q_to, seconds in legs:
+            if go(q_from, q_to, seconds, True):
+                break
+        self._hold(rates.dwell / speed)
+        # Back the way it came: off the face first, then by the via posture.
+        for q_to, seconds in zip((*way[-2::-1], q_back), list(back)[::-1], strict=True):
+            go(self.q_target.copy(), q_to, seconds, False)
+        self.touches.append(TouchRecord(start, self.data.time - self.frames["t"][0],
+                                        touch.region, side))
+        return True
+
+    def demonstration(self, task: str, stance: Stance, technique: str = "") -> Demonstration:
         check_warnings(self.data, f"the {task} demonstration")
         f = self.frames
         t0 = f["t"][0]
@@ -278,7 +410,16 @@ class _ScriptRunner:
             grasp_events=events,
             ppe_state=FrozenMap(state),
             source="scripted",
+            technique=technique,
+            face_touches=tuple(self.touches),
         )
+
+
+def _check_subject(subject: object) -> None:
+    if not isinstance(subject, Subject):
+        hint = (f" (for a name, use subject_from_name({subject!r}))"
+                if isinstance(subject, str) else "")
+        raise InvalidValueError(f"subject must be a Subject{hint}; got {type(subject).__name__}")
 
 
 def run_script(
@@ -289,6 +430,9 @@ def run_script(
     seed: int | None = None,
     *,
     context: RunContext | None = None,
+    touches: tuple[FaceTouch, ...] = (),
+    rates: BehaviourRates | None = None,
+    technique: str = "",
 ) -> Demonstration:
     """Carries out a script for a subject and records the demonstration.
 
@@ -299,6 +443,9 @@ def run_script(
         script: The steps.
         seed: Seed of the style noise; default derived from the subject's seed and the task.
         context: The run's scenes (default a fresh one).
+        touches: Face touches to insert (``doffsim.demo.face_touch``), in time order.
+        rates: The touches' durations (default the shipped ``behaviour.csv``).
+        technique: The script's technique name, recorded in the demonstration.
 
     Raises:
         InvalidValueError: For an argument of the wrong type or out of range.
@@ -308,28 +455,46 @@ def run_script(
     """
     if not isinstance(task, str) or task not in PPE_ITEMS:
         raise unknown_name("PPE item", task, PPE_ITEMS)
-    if not isinstance(subject, Subject):
-        hint = (f" (for a name, use subject_from_name({subject!r}))"
-                if isinstance(subject, str) else "")
-        raise InvalidValueError(f"subject must be a Subject{hint}; got {type(subject).__name__}")
+    _check_subject(subject)
     stance = Stance.parse(stance)
     if seed is not None:
         seed = check_seed(seed)
+    touches = tuple(touches)
+    if not all(isinstance(t, FaceTouch) for t in touches) or any(
+            b.time < a.time for a, b in itertools.pairwise(touches)):
+        raise InvalidValueError("touches must be FaceTouch values in time order")
     model, handle = context_or_new(context).scene(subject.anthropometry, stance, ppe=task)
     if seed is None:
         seed = (subject.seed * 1_000_003 + zlib.crc32(task.encode())) % 2**32
     runner = _ScriptRunner(model, handle, subject, np.random.default_rng(seed))
+    pending = list(touches)
+    if pending and rates is None:
+        rates = load_behaviour_rates()
     for step in script:
+        # Touches that are due, at this boundary, with a free hand (doffsim.demo.face_touch).
+        while pending and runner.data.time - runner.frames["t"][0] >= pending[0].time:
+            touch = pending[0]
+            free = sorted(runner.free_hands(step), key=lambda side: side != touch.side)
+            planned = next(((side, plan) for side in free
+                            if (plan := runner.plan_touch(touch, side)) is not None), None)
+            if planned is None or not runner.face_touch(touch, *planned, rates):
+                break  # no hand can now: at a later boundary
+            pending.pop(0)
         runner.run(step)
     runner._hold(TAIL_SECONDS)
-    return runner.demonstration(task, stance)
+    return runner.demonstration(task, stance, technique)
 
 
 def generate_demonstration(
     task: str, subject: Subject, stance: Stance = DEMO_STANCE, seed: int | None = None, *,
-    context: RunContext | None = None,
+    context: RunContext | None = None, technique: str | None = None,
+    rates: BehaviourRates | None = None,
 ) -> Demonstration:
     """The scripted unassisted doffing of one item by one subject (``doffsim.demo.scripts``).
+
+    The subject's behaviour (``Subject.behaviour``) gives the technique and
+    the face touches; a clean subject does the item's clean technique and
+    touches nothing.
 
     Args:
         task: The PPE item.
@@ -337,10 +502,18 @@ def generate_demonstration(
         stance: Where the person stands (default in front of the robot, out of its reach).
         seed: Seed of the style noise; default derived from the subject's seed and the task.
         context: The run's scenes (default a fresh one).
+        technique: A technique instead of the behaviour's (``doffsim.demo.techniques``).
+        rates: The face touches' durations (default the shipped ``behaviour.csv``).
 
     Raises:
-        UnknownNameError: For an item without a script.
+        UnknownNameError: For an item without a script or an unknown technique.
         ScriptError: If the scripted motion cannot be carried out.
     """
-    return run_script(task, subject, script_for(task), stance=stance, seed=seed,
-                      context=context)
+    if not isinstance(task, str) or task not in PPE_ITEMS:
+        raise unknown_name("PPE item", task, PPE_ITEMS)
+    _check_subject(subject)
+    behaviour = subject.behaviour.item(task)
+    name = behaviour.technique if technique is None else technique
+    return run_script(task, subject, script_for(task, name), stance=stance, seed=seed,
+                      context=context, touches=behaviour.face_touches, rates=rates,
+                      technique=check_technique(task, name))

@@ -14,6 +14,11 @@ with ``allow_pickle=False``):
   - ``stance``: ``{"x", "y", "theta"}`` [m, m, rad];
   - ``joint_names``, ``part_names``: lists of strings;
   - ``grasp_events``: list of ``{"time", "grasper", "site", "part", "action"}``;
+  - ``technique``: the doffing technique (``""`` if unknown) and
+    ``face_touches``: list of ``{"start", "end", "region", "side",
+    "reached"}`` (both
+    optional: files before the behaviour model have neither, read as ``""``
+    and none);
   - ``ppe_state``: list of ``{"name", "dtype", "entry"}``, one per channel,
     ``dtype`` a numpy dtype name (``"bool"``, ``"float64"``...), ``entry``
     the array holding it;
@@ -48,6 +53,7 @@ from typing import Any
 import numpy as np
 
 from doffsim import npzio
+from doffsim.demo.face_touch import TouchRecord
 from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError, InvalidValueError
 from doffsim.npzio import HEADER_ENTRY, Header
@@ -114,6 +120,8 @@ def demonstration_header(demo: Demonstration) -> dict[str, Any]:
         "joint_names": list(demo.joint_names),
         "part_names": list(demo.part_names),
         "grasp_events": [e._asdict() for e in demo.grasp_events],
+        "technique": demo.technique,
+        "face_touches": [t._asdict() for t in demo.face_touches],
         "ppe_state": [
             {"name": name, "dtype": values.dtype.name, "entry": f"ppe_state_{i}"}
             for i, (name, values) in enumerate(demo.ppe_state.items())
@@ -163,6 +171,8 @@ def _demonstration_fields(
     subject = npzio.subject_from_header(h, header)
     stance = Stance(**h.numbers(h.get(header, "stance", dict, "stance"), Stance._fields, "stance"))
     events = [GraspEvent(*e) for e in h.events(header, "grasp_events", GraspEvent._fields)]
+    touches = _face_touches(h, header) if "face_touches" in header else []
+    technique = h.get(header, "technique", str, "technique") if "technique" in header else ""
     arrays = {name: npzio.array_entry(where, entries, name) for name in ARRAY_ENTRIES}
     ppe_state = {}
     for i, obj in enumerate(h.get(header, "ppe_state", list, "ppe_state")):
@@ -197,4 +207,21 @@ def _demonstration_fields(
         grasp_events=tuple(events),
         ppe_state=ppe_state,
         source=h.get(header, "source", str, "source"),
+        technique=technique,
+        face_touches=tuple(touches),
     )
+
+
+def _face_touches(h: Header, header: dict[str, Any]) -> list[TouchRecord]:
+    """The ``face_touches`` list of the header (types checked; values by the Demonstration)."""
+    touches = []
+    for i, obj in enumerate(h.get(header, "face_touches", list, "face_touches")):
+        label = f"face_touches[{i}]"
+        if not isinstance(obj, dict):
+            raise InvalidValueError(f"{h.where}: header field {label!r} must be an object")
+        touches.append(TouchRecord(h.number(obj, "start", f"{label}.start"),
+                                   h.number(obj, "end", f"{label}.end"),
+                                   h.get(obj, "region", str, f"{label}.region"),
+                                   h.get(obj, "side", str, f"{label}.side"),
+                                   h.get(obj, "reached", bool, f"{label}.reached")))
+    return touches

@@ -18,6 +18,12 @@
 
 Both streams give subject k the same values whatever n is, so a larger
 population extends a smaller one (subject k does not change when n grows).
+
+Each simulated subject's doffing behaviour (a technique per item and its
+face touches) is drawn from ``models/human/behaviour.csv`` with the subject's
+own seed (:func:`doffsim.demo.behaviour.draw_behaviour`, its own random
+stream); a ``p<percentile>-<sex>`` subject is clean (the guideline
+techniques, no events), like its nominal style.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import re
 
 import numpy as np
 
+from doffsim.demo.behaviour import BehaviourRates, draw_behaviour, load_behaviour_rates
 from doffsim.demo.types import MotionStyle, Subject, check_seed
 from doffsim.errors import InvalidValueError
 from doffsim.human.anthropometry import Anthropometry, parse_subject
@@ -69,7 +76,8 @@ def make_subject(
     )
 
 
-def simulated_subjects(n: int, seed: int = 0) -> tuple[Subject, ...]:
+def simulated_subjects(n: int, seed: int = 0, *,
+                       rates: BehaviourRates | None = None) -> tuple[Subject, ...]:
     """A population of n simulated subjects (drawing rules in the module docstring).
 
     Deterministic: the same (n, seed) gives the same subjects, and the first
@@ -78,9 +86,11 @@ def simulated_subjects(n: int, seed: int = 0) -> tuple[Subject, ...]:
     Args:
         n: Number of subjects, an integer in [1, MAX_SUBJECTS].
         seed: Population seed, integer >= 0.
+        rates: The behaviour rates (default ``models/human/behaviour.csv``).
 
     Raises:
-        InvalidValueError: For n or seed out of range or not integers.
+        InvalidValueError: For n or seed out of range or not integers, or a
+            bad rates file.
     """
     if (
         isinstance(n, (bool, np.bool_))
@@ -92,7 +102,8 @@ def simulated_subjects(n: int, seed: int = 0) -> tuple[Subject, ...]:
         )
     seed = check_seed(seed)
     draws = _draws(seed, int(n))
-    return tuple(_simulated_subject(k, seed, draws[k]) for k in range(int(n)))
+    rates = load_behaviour_rates() if rates is None else rates
+    return tuple(_simulated_subject(k, seed, draws[k], rates) for k in range(int(n)))
 
 
 def _draws(seed: int, n: int) -> np.ndarray:
@@ -104,7 +115,7 @@ def _draws(seed: int, n: int) -> np.ndarray:
     return np.random.default_rng(seed).random((n, 1 + len(STYLE_RANGES)))
 
 
-def _simulated_subject(k: int, seed: int, u: np.ndarray) -> Subject:
+def _simulated_subject(k: int, seed: int, u: np.ndarray, rates: BehaviourRates) -> Subject:
     """Subject k (0-based) of the population ``seed``, from its five uniform draws."""
     lo, hi = PERCENTILE_RANGE
     percentile = lo + (hi - lo) * float(u[0])
@@ -114,13 +125,15 @@ def _simulated_subject(k: int, seed: int, u: np.ndarray) -> Subject:
     )
     # The k-th child of SeedSequence(seed).spawn(n), for any n > k.
     child = np.random.SeedSequence(seed, spawn_key=(k,))
+    subject_seed = int(child.generate_state(1, dtype=np.uint32)[0])
     return Subject(
         name=f"s{k + 1:02d}",
         anthropometry=Anthropometry.from_percentile(
             percentile, POPULATION_SEXES[k % len(POPULATION_SEXES)]
         ),
         style=style,
-        seed=int(child.generate_state(1, dtype=np.uint32)[0]),
+        seed=subject_seed,
+        behaviour=draw_behaviour(subject_seed, rates),
     )
 
 
@@ -151,7 +164,7 @@ def subject_from_name(text: str, seed: int = 0) -> Subject:
                 f"subject {text!r}: simulated subjects are s01 to s{MAX_SUBJECTS}"
             )
         seed = check_seed(seed)
-        return _simulated_subject(k - 1, seed, _draws(seed, k)[-1])
+        return _simulated_subject(k - 1, seed, _draws(seed, k)[-1], load_behaviour_rates())
     if name.startswith("p") and "-" in name:
         return make_subject(name, parse_subject(name), seed)
     raise InvalidValueError(

@@ -20,9 +20,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from doffsim.demo.behaviour import FACE_REGIONS, Behaviour
+from doffsim.demo.face_touch import TouchRecord
+from doffsim.demo.techniques import check_technique
 from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.human.anthropometry import Anthropometry
-from doffsim.human.names import JOINTS
+from doffsim.human.names import JOINTS, SIDES
 from doffsim.human.tables import joint_limits
 from doffsim.ppe import PPE_ITEMS
 from doffsim.ppe.state import ON_BODY, STRAP_EXTENSION, TIE_RELEASED_PREFIX
@@ -120,16 +123,20 @@ class Subject:
         anthropometry: Body measurements.
         style: Motion style.
         seed: The seed everything random about this subject came from (integer >= 0).
+        behaviour: How the subject doffs (``doffsim.demo.behaviour``): a
+            technique per item and face touches; default clean (the
+            guideline techniques, no events).
 
     Raises:
         InvalidValueError: For an empty name, a non-integer or negative seed,
-            or an anthropometry/style of the wrong type.
+            or an anthropometry/style/behaviour of the wrong type.
     """
 
     name: str
     anthropometry: Anthropometry
     style: MotionStyle = field(default_factory=MotionStyle)
     seed: int = 0
+    behaviour: Behaviour = field(default_factory=Behaviour)
 
     def __post_init__(self) -> None:
         if (not isinstance(self.name, str) or not self.name.strip()
@@ -144,6 +151,10 @@ class Subject:
         if not isinstance(self.style, MotionStyle):
             raise InvalidValueError(
                 f"Subject.style must be a MotionStyle; got {type(self.style).__name__}"
+            )
+        if not isinstance(self.behaviour, Behaviour):
+            raise InvalidValueError(
+                f"Subject.behaviour must be a Behaviour; got {type(self.behaviour).__name__}"
             )
         object.__setattr__(self, "seed", check_seed(self.seed, "Subject.seed"))
 
@@ -192,6 +203,11 @@ class Demonstration:
             example ``"on_body"`` (bool), ``"strap_extension"`` [m],
             ``"tie_released:<name>"`` (bool). Empty for recorded demos.
         source: ``"scripted"`` or ``"recorded"``.
+        technique: The doffing technique of a scripted demonstration
+            (``doffsim.demo.techniques``), ``""`` if not known (recorded).
+        face_touches: The face touches that happened and the attempts cut
+            short, in time order, within the demonstration's span
+            (``doffsim.demo.face_touch``).
     """
 
     task: str
@@ -205,6 +221,8 @@ class Demonstration:
     grasp_events: tuple[GraspEvent, ...] = ()
     ppe_state: FrozenMap = field(default_factory=lambda: FrozenMap({}))
     source: str = "scripted"
+    technique: str = ""
+    face_touches: tuple[TouchRecord, ...] = ()
 
     def __post_init__(self) -> None:
         for name, value in _validated_fields(self).items():
@@ -326,7 +344,13 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
             "base (are the positions in metres?)")
     events = _grasp_events(demo.grasp_events, times, part_names, demo.task)
     ppe_state = _ppe_state(demo.ppe_state, n)
+    if not isinstance(demo.technique, str):
+        raise InvalidValueError(f"technique must be a string; got {demo.technique!r}")
+    if demo.technique:
+        check_technique(demo.task, demo.technique)
+    touches = _face_touches(demo.face_touches, times)
     return {
+        "face_touches": touches,
         "stance": stance,
         "times": times,
         "joint_names": joint_names,
@@ -336,6 +360,35 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
         "grasp_events": events,
         "ppe_state": ppe_state,
     }
+
+
+def _face_touches(touches: object, times: np.ndarray) -> tuple[TouchRecord, ...]:
+    """``touches`` as TouchRecords in time order within the span, or raises naming the problem."""
+    if isinstance(touches, (str, bytes)) or not isinstance(touches, (tuple, list)):
+        raise InvalidValueError(f"face_touches must be a sequence of TouchRecord; got "
+                                f"{type(touches).__name__}")
+    out = []
+    for k, touch in enumerate(touches):
+        if not isinstance(touch, TouchRecord) and not (
+                isinstance(touch, (tuple, list)) and len(touch) == len(TouchRecord._fields)):
+            raise InvalidValueError(f"face_touches[{k}] must be a TouchRecord; got {touch!r}")
+        start, end, region, side, reached = touch
+        if not isinstance(reached, (bool, np.bool_)):
+            raise InvalidValueError(f"face_touches[{k}].reached must be true or false; "
+                                    f"got {reached!r}")
+        start = real_scalar(f"face_touches[{k}].start", start, "a time [s]")
+        end = real_scalar(f"face_touches[{k}].end", end, "a time [s]")
+        if not times[0] <= start <= end <= times[-1]:
+            raise InvalidValueError(f"face_touches[{k}] runs from {start} to {end} s, not within "
+                                    f"the demonstration's [{times[0]}, {times[-1]}] s")
+        if region not in FACE_REGIONS:
+            raise unknown_name(f"face_touches[{k}] region", region, FACE_REGIONS)
+        if side not in SIDES:
+            raise unknown_name(f"face_touches[{k}] hand", side, SIDES)
+        if out and start < out[-1].end:
+            raise InvalidValueError(f"face_touches[{k}] starts before the one before it ends")
+        out.append(TouchRecord(start, end, region, side, bool(reached)))
+    return tuple(out)
 
 
 def _names(field_name: str, names: object) -> tuple[str, ...]:

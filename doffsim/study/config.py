@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 from dataclasses import dataclass
 
-from doffsim.demo.subjects import MAX_SUBJECTS
+from doffsim.demo.behaviour import BEHAVIOURS, behaviour_for_study, default_rates_path
+from doffsim.demo.subjects import MAX_SUBJECTS, simulated_subjects
+from doffsim.demo.techniques import check_technique
+from doffsim.demo.types import Subject
 from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.ik.stance_grid import StanceGrid
 from doffsim.planner import SETTING_RANGES, check_margin
@@ -47,6 +51,10 @@ class StudyConfig:
         stance_xs: Stance grid x values [m] (both pipelines search it).
         stance_ys: Stance grid y values [m].
         stance_thetas: Stance grid yaws [rad].
+        behaviour: ``"observed"`` (the subjects' drawn techniques and face
+            touches, ``models/human/behaviour.csv``) or ``"clean"``
+            (guideline techniques, no events), ``doffsim.demo.behaviour.BEHAVIOURS``.
+        techniques: (item, technique) pairs forced for every subject, sorted by item.
     """
 
     subjects: int = 10
@@ -60,6 +68,8 @@ class StudyConfig:
     stance_xs: tuple[float, ...] = STUDY_XS
     stance_ys: tuple[float, ...] = STUDY_YS
     stance_thetas: tuple[float, ...] = STUDY_THETAS
+    behaviour: str = "observed"
+    techniques: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         if isinstance(self.tasks, str) or not isinstance(self.tasks, (tuple, list)):
@@ -90,12 +100,34 @@ class StudyConfig:
         if not isinstance(self.record, bool):
             raise InvalidValueError(f"record must be True or False; got {self.record!r}")
         self.grid()  # the stance grid's own checks (empty, repeated, unsorted values)
+        if self.behaviour not in BEHAVIOURS:
+            raise unknown_name("behaviour", self.behaviour, BEHAVIOURS)
+        if isinstance(self.techniques, (str, bytes)) or not isinstance(
+                self.techniques, (tuple, list)) or not all(
+                isinstance(p, (tuple, list)) and len(p) == 2 for p in self.techniques):
+            raise InvalidValueError(f"techniques must be (item, technique) pairs; got "
+                                    f"{self.techniques!r}")
+        pairs = tuple(sorted((item, check_technique(item, name)) for item, name in self.techniques))
+        if len({item for item, _ in pairs}) != len(pairs):
+            raise InvalidValueError(f"techniques names an item twice: {pairs}")
+        object.__setattr__(self, "techniques", pairs)
+
+    def subject(self, index: int) -> Subject:
+        """The study's subject ``index`` (0-based), with its behaviour under the switches."""
+        subject = simulated_subjects(self.subjects, self.seed)[index]
+        behaviour = behaviour_for_study(subject.behaviour, self.behaviour, dict(self.techniques))
+        return dataclasses.replace(subject, behaviour=behaviour)
 
     def as_json(self) -> dict:
         """The configuration as a JSON object."""
         out = dataclasses.asdict(self)
         for name in ("tasks", "stance_xs", "stance_ys", "stance_thetas"):
             out[name] = list(getattr(self, name))
+        out["techniques"] = [list(p) for p in self.techniques]
+        # The rates the observed behaviour is drawn from: a study resumed
+        # after the file changed would mix two populations.
+        out["behaviour_rates_sha256"] = hashlib.sha256(
+            default_rates_path().read_bytes()).hexdigest()
         return out
 
     def grid(self) -> StanceGrid:

@@ -116,7 +116,7 @@ def record_execution(path: Path, execution: Execution, plan: Plan, eps_d: float)
 def record_demonstration(path: Path, demo: Demonstration,
                          processed: Sequence[ProcessedSegment], eps_d: float,
                          context: RunContext | None = None) -> None:
-    """A demonstration as a recording, its grasps, segments and changepoints marked."""
+    """A demonstration as a recording: its grasps, segments, changepoints, face touches marked."""
     model, handle, qpos, bodies = demonstration_scene(demo, context)
     markers = {"events/grasps": ([e.time for e in demo.grasp_events],
                                  [f"{e.grasper} {e.action} {e.site}" for e in demo.grasp_events])}
@@ -126,6 +126,14 @@ def record_demonstration(path: Path, demo: Demonstration,
         seg_l += [f"segment {k} start", f"segment {k} changepoint", f"segment {k} end"]
     order = np.argsort(seg_t, kind="stable")
     markers["segments"] = ([seg_t[i] for i in order], [seg_l[i] for i in order])
+    if demo.face_touches:
+        # Habitual face touches (doffsim.demo.face_touch): when the hand left and came back.
+        touch_t, touch_l = [], []
+        for t in demo.face_touches:
+            what = f"{t.side} hand to the {t.region}" + ("" if t.reached else " (cut short)")
+            touch_t += [t.start, t.end]
+            touch_l += [f"face touch: {what}", f"face touch: {t.side} hand back"]
+        markers["events/face_touches"] = (touch_t, touch_l)
     record_condition(path, model, handle, demo.times, qpos, eps_d=eps_d, markers=markers,
                      stance=demo.stance, part_poses=(bodies, demo.part_poses))
 

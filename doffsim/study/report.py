@@ -11,7 +11,8 @@ plotted in the thesis, Figure 7.3), and a paired Wilcoxon signed-rank test
 with its matched-pairs rank-biserial effect size r per item. Then λ once
 more without the repeat (the first choice, where it succeeded), the
 success rates per condition, how well the person stood (the centre of
-mass over the feet) and how the variants fared.
+mass over the feet), the techniques the subjects used with λ per technique
+and the face touches, and how the variants fared.
 ``hands_to_face.png`` and ``effort.png`` are box plots like Figures 7.2 and 7.3.
 """
 
@@ -135,6 +136,37 @@ def _comparison(rows: Sequence[StudyRow], tasks: Sequence[str], metric: str) -> 
     return out
 
 
+def _techniques(rows: Sequence[StudyRow], tasks: Sequence[str]) -> list[str]:
+    """The techniques the subjects drew and λ per technique, with the face touches."""
+    out = ["## Techniques and face touches", "",
+           "Per item, the doffing technique each subject used (``technique``, drawn from "
+           "``models/human/behaviour.csv`` unless forced) and λ per technique: unassisted "
+           "over every subject of that technique, assisted over those whose assisted trial "
+           "succeeded. Face touches: habitual touches executed in the unassisted "
+           "demonstrations (total, and the demonstrations with at least one); an assisted "
+           "trial has only those its person's own steps replay (the coverall's unzipping): "
+           "touches are not drawn for the rest of an assisted trial yet.", "",
+           "| item | technique | subjects | unassisted λ mean (std) | assisted λ mean (std) "
+           "| n assisted | face touches | demonstrations touched |",
+           "|---|---|---|---|---|---|---|---|"]
+    for task in tasks:
+        unassisted = [r for r in rows if r.task == task and r.condition == "unassisted"]
+        for technique in sorted({r.technique for r in unassisted}):
+            mine = {r.subject for r in unassisted if r.technique == technique}
+            ua = [r.hands_to_face for r in unassisted if r.subject in mine
+                  and r.hands_to_face is not None]
+            aa = [r.hands_to_face for r in rows if r.task == task and r.condition == "assisted"
+                  and r.subject in mine and r.hands_to_face is not None and r.success]
+            touches = [r.face_touches for r in unassisted if r.subject in mine
+                       and r.face_touches is not None]
+            u, a = describe(ua), describe(aa)
+            out.append(f"| {task} | {technique or '–'} | {len(mine)} | {_fmt(u[0])} "
+                       f"({_fmt(u[1])}) | {_fmt(a[0])} ({_fmt(a[1])}) | {len(aa)} | "
+                       f"{sum(touches)} | {sum(t > 0 for t in touches)}/{len(touches)} |")
+    out.append("")
+    return out
+
+
 def _fmt(x: float) -> str:
     return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.4g}"
 
@@ -195,6 +227,7 @@ def table_markdown(rows: Sequence[StudyRow], tasks: Sequence[str]) -> str:
                    f"{sum(m < BALANCE_MARGIN for m in every)}/{len(every)} | "
                    f"{sum(m < 0.0 for m in every)}/{len(every)} |")
     out.append("")
+    out += _techniques(rows, tasks)
     out += ["## Variants", "",
             "| item | transfer plans | support plans | chosen transfer | chosen support | "
             "unsafe plans | item off (assisted) |", "|---|---|---|---|---|---|---|"]

@@ -34,17 +34,18 @@ from doffsim.study.scope import TrialScores
 CONDITIONS = ("unassisted", "assisted_transfer", "assisted_support", "assisted")
 #: Columns of ``scores.csv``.
 COLUMNS = (
-    "task", "subject", "condition", "variant", "lambda", "lambda_setup", "effort_reba",
+    "task", "subject", "condition", "variant", "technique", "lambda", "lambda_setup",
+    "face_touches", "effort_reba",
     "effort_rula", "duration_s", "manipulability", "score", "feasible", "off_body", "safe",
     "success", "robot_penetration_m", "com_margin_m", "stance_x", "stance_y", "stance_theta",
     "note",
 )
 #: Decimals a row keeps of every number.
 DECIMALS = 10
-#: The unit files' layout: 4 keeps typed values with ``lambda_setup``,
-#: ``success`` and ``com_margin_m`` (an older doffsim's units, schemas 1 to
-#: 3, are computed again).
-UNIT_SCHEMA = 4
+#: The unit files' layout: 5 keeps typed values with ``lambda_setup``,
+#: ``success``, ``com_margin_m``, ``technique`` and ``face_touches`` (an
+#: older doffsim's units, schemas 1 to 4, are computed again).
+UNIT_SCHEMA = 5
 #: Row field -> its column, for the numbers and flags (the stance has three).
 _NUMBER_COLUMNS = (("hands_to_face", "lambda"), ("lambda_setup", "lambda_setup"),
                    ("effort_reba", "effort_reba"),
@@ -54,8 +55,10 @@ _NUMBER_COLUMNS = (("hands_to_face", "lambda"), ("lambda_setup", "lambda_setup")
 #: Row field -> its column, for the numbers that may be negative.
 _SIGNED_COLUMNS = (("com_margin", "com_margin_m"),)
 _FLAG_COLUMNS = ("feasible", "off_body", "safe", "success")
+#: Row field -> its column, for the counts (integers >= 0).
+_COUNT_COLUMNS = (("face_touches", "face_touches"),)
 _STANCE_COLUMNS = ("stance_x", "stance_y", "stance_theta")
-_TEXT_COLUMNS = ("task", "subject", "condition", "variant", "note")
+_TEXT_COLUMNS = ("task", "subject", "condition", "variant", "technique", "note")
 
 
 def _kept(value: float | None) -> float | None:
@@ -74,12 +77,20 @@ class StudyRow:
         subject: The simulated subject's name (``s01``...).
         condition: One of :data:`CONDITIONS`.
         variant: ``"transfer"``, ``"support"`` or ``""`` (unassisted, or no plan).
+        technique: The subject's doffing technique of the item
+            (``doffsim.demo.techniques``): the unassisted demonstration's,
+            from which the assisted plans were made.
         hands_to_face: λ [m·frame] (column ``lambda``), over the compared
             span (:mod:`doffsim.study.scope`: the item worn to the item let go of).
         lambda_setup: The part of λ from the person's own steps and set-up
             step (presenting the item to the robot, up to the hands back
             after the hand-over) [m·frame] (assisted rows; 0 where there
             are none).
+        face_touches: Habitual face touches in the trial
+            (``doffsim.demo.face_touch``); in an assisted trial those its
+            person's own steps replay from the demonstration (the coverall's
+            unzipping); None where the trial simulates none (an assisted
+            trial without own steps: touches are not drawn there yet).
         effort_reba: E_REBA [score·s].
         effort_rula: E_RULA [score·s].
         duration: Duration [s] (column ``duration_s``).
@@ -103,8 +114,10 @@ class StudyRow:
     subject: str
     condition: str
     variant: str = ""
+    technique: str = ""
     hands_to_face: float | None = None
     lambda_setup: float | None = None
+    face_touches: int | None = None
     effort_reba: float | None = None
     effort_rula: float | None = None
     duration: float | None = None
@@ -141,6 +154,14 @@ class StudyRow:
                                       or not math.isfinite(float(value))):
                 raise InvalidValueError(f"{name} must be a finite number or None; got {value!r}")
             object.__setattr__(self, name, _kept(value))
+        for name, _ in _COUNT_COLUMNS:
+            value = getattr(self, name)
+            if value is not None:
+                if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real)
+                        or not float(value).is_integer() or value < 0):
+                    raise InvalidValueError(f"{name} must be a count (integer >= 0) or None; "
+                                            f"got {value!r}")
+                object.__setattr__(self, name, int(value))
         for name in _FLAG_COLUMNS:
             value = getattr(self, name)
             if value is not None:
@@ -180,6 +201,7 @@ class StudyRow:
         record.update({column: getattr(self, name)
                        for name, column in _NUMBER_COLUMNS + _SIGNED_COLUMNS})
         record.update({name: getattr(self, name) for name in _FLAG_COLUMNS})
+        record.update({column: getattr(self, name) for name, column in _COUNT_COLUMNS})
         stance = self.stance if self.stance is not None else (None, None, None)
         record.update(dict(zip(_STANCE_COLUMNS, stance, strict=True)))
         return {column: record[column] for column in COLUMNS}
@@ -202,6 +224,7 @@ class StudyRow:
                        **{name: record[column]
                           for name, column in _NUMBER_COLUMNS + _SIGNED_COLUMNS},
                        **{name: record[name] for name in _FLAG_COLUMNS},
+                       **{name: record[column] for name, column in _COUNT_COLUMNS},
                        stance=None if stance[0] is None else stance)
         except InvalidValueError as exc:
             raise InvalidValueError(f"{where}: {exc}") from exc
@@ -216,6 +239,8 @@ class StudyRow:
                 cells[column] = "true" if value else "false"
             elif isinstance(value, float):
                 cells[column] = repr(value)
+            elif isinstance(value, int):
+                cells[column] = str(value)
             else:
                 cells[column] = str(value)
         return cells
@@ -241,6 +266,11 @@ class StudyRow:
                     raise InvalidValueError(
                         f"{where}: column {column!r} must be true, false or empty; got {cell!r}")
                 record[column] = None if cell == "" else cell == "true"
+            elif column in dict(_COUNT_COLUMNS).values():
+                if cell and not (cell.isascii() and cell.isdigit()):
+                    raise InvalidValueError(
+                        f"{where}: column {column!r} must be a count or empty; got {cell!r}")
+                record[column] = None if cell == "" else int(cell)
             else:
                 try:
                     record[column] = None if cell == "" else float(cell)
@@ -363,8 +393,8 @@ def check_unit_rows(rows: Sequence[StudyRow], task: str, subject: str, where: st
                                     f"{row.variant!r}, not {variant!r}")
     chosen = choose_assisted([transfer, support])
     if chosen is None:
-        same = assisted == StudyRow(task, subject, "assisted", "", feasible=False,
-                                    note=assisted.note)
+        same = assisted == StudyRow(task, subject, "assisted", "", assisted.technique,
+                                    feasible=False, note=assisted.note)
     else:
         same = assisted == chosen.as_assisted()
     if not same:

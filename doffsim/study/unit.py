@@ -17,13 +17,28 @@ from pathlib import Path
 
 from doffsim.context import RunContext
 from doffsim.demo.generate import generate_demonstration
-from doffsim.demo.subjects import simulated_subjects
+from doffsim.demo.types import Demonstration
 from doffsim.planner import PlannerSettings, plan_segment
+from doffsim.process.person_steps import PersonSteps
 from doffsim.process.processed import process_demonstration
 from doffsim.study.config import NO_SUPPORT, StudyConfig
 from doffsim.study.recordings import record_demonstration, record_execution, write_video
 from doffsim.study.rows import StudyRow, choose_assisted
 from doffsim.study.scope import score_demonstration, score_procedure
+
+
+def replayed_touches(demo: Demonstration, steps: PersonSteps | None) -> int | None:
+    """The demonstration's face touches an assisted trial replays in the person's own steps.
+
+    The own steps (the coverall's unzipping) are the demonstration's frames
+    replayed as servo targets, touches included; the rest of an assisted
+    trial simulates none yet, so a trial without own steps has None (not
+    simulated), not 0.
+    """
+    if steps is None:
+        return None
+    end = float(demo.times[steps.demo_frames - 1])
+    return sum(t.reached and t.end <= end for t in demo.face_touches)
 
 
 def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None,
@@ -43,12 +58,14 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
             ``videos/<item>.mp4``.
     """
     context = RunContext()
-    subject = simulated_subjects(config.subjects, config.seed)[index]
+    subject = config.subject(index)
     name = subject.name
     demo = generate_demonstration(task, subject, context=context)
+    technique = demo.technique
     rows = [StudyRow.scored(task, name, "unassisted", "",
                             score_demonstration(demo, config.eps_d, config.eps_e, context),
-                            feasible=True, stance=demo.stance)]
+                            feasible=True, stance=demo.stance, technique=technique,
+                            face_touches=sum(t.reached for t in demo.face_touches))]
     variants = tuple(v for v in ("transfer", "support")
                      if not (v == "support" and task in NO_SUPPORT))
     settings = PlannerSettings(variants=variants, population=config.population,
@@ -56,6 +73,7 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
                                style_noise=True, eps_d=config.eps_d, eps_e=config.eps_e,
                                grid=config.grid())
     processed = process_demonstration(demo, context=context)
+    replayed = replayed_touches(demo, processed[0].person_steps if processed else None)
     best: dict[str, tuple] = {}
     notes: dict[str, str] = {}
     if not processed:
@@ -77,10 +95,10 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
     for variant in ("transfer", "support"):
         condition = f"assisted_{variant}"
         if variant not in variants:
-            rows.append(StudyRow(task, name, condition, variant, feasible=False,
+            rows.append(StudyRow(task, name, condition, variant, technique, feasible=False,
                                  note="not planned for this item (thesis Table 7.1)"))
         elif variant not in best:
-            rows.append(StudyRow(task, name, condition, variant, feasible=False,
+            rows.append(StudyRow(task, name, condition, variant, technique, feasible=False,
                                  note=notes.get(variant, "no plan")))
         else:
             plan, execution = best[variant]
@@ -88,7 +106,7 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
             rows.append(StudyRow.scored(
                 task, name, condition, variant, trial, plan.scores, feasible=plan.feasible,
                 robot_penetration=execution.robot_penetration, stance=plan.stance,
-                note=notes.get(variant, "")))
+                technique=technique, face_touches=replayed, note=notes.get(variant, "")))
     chosen = choose_assisted(rows[1:])
     if chosen is not None:
         rows.append(chosen.as_assisted())
@@ -96,6 +114,6 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
             write_video(videos / f"{task}.mp4", demo, chosen.variant, best[chosen.variant][1],
                         context)
     else:
-        rows.append(StudyRow(task, name, "assisted", "", feasible=False,
+        rows.append(StudyRow(task, name, "assisted", "", technique, feasible=False,
                              note="no assisted variant produced a plan"))
     return rows

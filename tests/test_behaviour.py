@@ -1,0 +1,290 @@
+"""The behaviour model: rates from the data file, techniques and face touches drawn and executed."""
+
+import dataclasses
+import itertools
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from doffsim.demo.behaviour import (
+    COLUMNS,
+    FACE_REGIONS,
+    TOUCH_HORIZON,
+    Behaviour,
+    FaceTouch,
+    ItemBehaviour,
+    behaviour_for_study,
+    behaviour_from_json,
+    behaviour_to_json,
+    default_rates_path,
+    draw_behaviour,
+    draw_item_behaviour,
+    load_behaviour_rates,
+)
+from doffsim.demo.generate import generate_demonstration, run_script
+from doffsim.demo.io import load_demonstration, save_demonstration
+from doffsim.demo.scripts import TECHNIQUE_SCRIPTS, script_for
+from doffsim.demo.subjects import simulated_subjects, subject_from_name
+from doffsim.demo.techniques import CLEAN_TECHNIQUES, TECHNIQUES, parse_techniques
+from doffsim.errors import DoffsimError, InvalidValueError, UnknownNameError
+from doffsim.human.model import build_human
+from doffsim.ppe import PPE_ITEMS
+from doffsim.study.config import StudyConfig
+
+
+@pytest.fixture(scope="module")
+def rates():
+    return load_behaviour_rates()
+
+
+def test_the_file_has_every_scripted_technique_and_a_source_for_every_row(rates):
+    assert set(rates.techniques) == set(PPE_ITEMS)
+    for item, names in TECHNIQUES.items():
+        assert tuple(rates.techniques[item]) == names
+        assert math.isclose(sum(rates.techniques[item].values()), 1.0, abs_tol=1e-9)
+    assert {i: tuple(s) for i, s in TECHNIQUE_SCRIPTS.items()} == dict(TECHNIQUES)
+    for (kind, _, name), (status, source) in rates.sources.items():
+        assert status in ("measured", "derived", "assumption") and source.strip(), (kind, name)
+    # Kwok et al. 2015: 23 touches an hour, 44 % of them on a mucous membrane.
+    assert rates.face_touch_rate == pytest.approx(23.0 / 3600.0)
+    assert rates.regions["mouth"] + rates.regions["nose"] + rates.regions["eyes"] == (
+        pytest.approx(0.44))
+
+
+def _write(tmp_path, rows):
+    path = tmp_path / "behaviour.csv"
+    text = default_rates_path().read_text().splitlines()
+    path.write_text("\n".join([text[0], *rows(text[1:])]) + "\n")
+    return path
+
+
+@pytest.mark.parametrize(("rows", "match"), [
+    (lambda rows: [r.replace("goggles,front_grab,0.2", "goggles,front_grab,0.3") for r in rows],
+     "sum to 1.1"),
+    (lambda rows: [r.replace("goggles,front_grab", "goggles,backflip") for r in rows],
+     "backflip"),
+    (lambda rows: [r for r in rows if ",faceshield,front_grab," not in r], "front_grab"),
+    (lambda rows: [r.replace(",measured,", ",guessed,", 1) for r in rows], "guessed"),
+    (lambda rows: [r.replace("23.0,per_hour", "nan,per_hour") for r in rows], "finite"),
+    (lambda rows: [r.replace("23.0,per_hour", "23.0,per_minute") for r in rows], "per_minute"),
+    (lambda rows: [r.replace(",0.56,fraction,", ",0.66,fraction,") for r in rows], "sum to"),
+    (lambda rows: [*rows, rows[0]], "twice"),
+    (lambda rows: [rows[0].rsplit(",", 1)[0] + ","], "source"),
+])
+def test_a_bad_rates_file_is_refused_naming_the_problem(tmp_path, rows, match):
+    with pytest.raises(DoffsimError, match=match):
+        load_behaviour_rates(_write(tmp_path, rows))
+
+
+def test_a_rates_file_with_other_columns_is_refused(tmp_path):
+    path = tmp_path / "behaviour.csv"
+    path.write_text("kind,item,name,value\n")
+    with pytest.raises(InvalidValueError, match=", ".join(COLUMNS)):
+        load_behaviour_rates(path)
+
+
+def test_technique_frequencies_over_2000_subjects_match_the_file(rates):
+    """Each technique's share within 4 binomial standard deviations of its probability."""
+    n = 2000
+    for item in PPE_ITEMS:
+        drawn = [draw_item_behaviour(seed, item, rates).technique for seed in range(n)]
+        for technique, p in rates.techniques[item].items():
+            share = drawn.count(technique) / n
+            assert abs(share - p) <= 4.0 * math.sqrt(p * (1 - p) / n) + 1e-12, (item, technique)
+
+
+def test_face_touches_are_a_poisson_process_with_the_files_rate_and_regions(rates):
+    n = 2000
+    draws = [draw_item_behaviour(seed, "goggles", rates).face_touches for seed in range(n)]
+    counts = np.array([len(d) for d in draws])
+    mean = rates.face_touch_rate * TOUCH_HORIZON  # 1.92 touches in 300 s
+    assert abs(counts.mean() - mean) <= 4.0 * math.sqrt(mean / n)
+    assert abs(counts.var() - mean) <= 0.15 * mean  # a Poisson count: variance = mean
+    touches = [t for d in draws for t in d]
+    for region in FACE_REGIONS:
+        p = rates.regions[region]
+        share = sum(t.region == region for t in touches) / len(touches)
+        assert abs(share - p) <= 4.0 * math.sqrt(p * (1 - p) / len(touches)), region
+    assert all(0 < t.time <= TOUCH_HORIZON for t in touches)
+    assert all(b.time >= a.time for d in draws for a, b in itertools.pairwise(d))
+
+
+def test_draws_are_seeded_per_item_and_subjects_carry_them(rates):
+    assert draw_behaviour(7, rates) == draw_behaviour(7, rates)
+    assert draw_behaviour(7, rates) != draw_behaviour(8, rates)
+    # An item's draws do not depend on another item's rates.
+    other = dataclasses.replace(rates, techniques={**rates.techniques,
+                                                   "goggles": {"cdc": 0.0, "front_grab": 1.0}})
+    assert draw_item_behaviour(7, "hood", other) == draw_item_behaviour(7, "hood", rates)
+    assert draw_item_behaviour(7, "goggles", other).technique == "front_grab"
+    subjects = simulated_subjects(6, 3)
+    assert subjects[:4] == simulated_subjects(4, 3)  # behaviour included
+    assert subject_from_name("s05", 3) == subjects[4]
+    assert all(s.behaviour == draw_behaviour(s.seed, rates) for s in subjects)
+    assert subject_from_name("p50-male").behaviour == Behaviour.clean()
+
+
+def test_study_switches(rates):
+    drawn = draw_behaviour(11, rates)
+    assert behaviour_for_study(drawn, "observed") == drawn
+    clean = behaviour_for_study(drawn, "clean")
+    assert clean == Behaviour.clean()
+    assert {i: b.technique for i, b in clean.items.items()} == dict(CLEAN_TECHNIQUES)
+    forced = behaviour_for_study(drawn, "observed", parse_techniques("goggles=front_grab"))
+    assert forced.item("goggles").technique == "front_grab"
+    assert forced.item("goggles").face_touches == drawn.item("goggles").face_touches
+    with pytest.raises(UnknownNameError, match="clean, observed"):
+        behaviour_for_study(drawn, "sloppy")
+    with pytest.raises(UnknownNameError, match="cdc, front_grab"):
+        parse_techniques("goggles=backflip")
+    with pytest.raises(UnknownNameError, match="helmet"):
+        parse_techniques("helmet=cdc")
+    with pytest.raises(InvalidValueError, match="ITEM=NAME"):
+        parse_techniques("goggles")
+    with pytest.raises(InvalidValueError, match="twice"):
+        parse_techniques("goggles=cdc,goggles=front_grab")
+    config = StudyConfig(subjects=3, behaviour="clean", techniques=(("goggles", "front_grab"),))
+    subject = config.subject(1)
+    assert subject.behaviour.item("goggles").technique == "front_grab"
+    assert subject.behaviour.item("hood").face_touches == ()
+    written = config.as_json()
+    assert written["behaviour"] == "clean" and written["techniques"] == [["goggles",
+                                                                          "front_grab"]]
+    assert len(written["behaviour_rates_sha256"]) == 64
+    with pytest.raises(UnknownNameError, match="clean, observed"):
+        StudyConfig(behaviour="sloppy")
+
+
+def test_behaviour_round_trips_through_json_and_bad_json_is_named():
+    drawn = draw_behaviour(5)
+    assert behaviour_from_json(behaviour_to_json(drawn), "here") == drawn
+    bad = behaviour_to_json(drawn)
+    bad["goggles"]["face_touches"] = [[1.0, "ear", "left"]]
+    with pytest.raises(InvalidValueError, match=r"here.*ear"):
+        behaviour_from_json(bad, "here")
+    with pytest.raises(InvalidValueError, match="every item"):
+        behaviour_from_json({"goggles": {}}, "here")
+    with pytest.raises(InvalidValueError, match="time"):
+        FaceTouch(-1.0, "mouth", "left")
+    with pytest.raises(InvalidValueError, match="time order"):
+        Behaviour({**Behaviour().items, "apron": ItemBehaviour(
+            "waist", (FaceTouch(2.0, "mouth", "left"), FaceTouch(1.0, "nose", "left")))})
+
+
+def _hand_face_gap(demo, touch) -> float:
+    """Least distance of the touching hand's collision geoms to the head's over the touch [m]."""
+    model = build_human(demo.subject.anthropometry)
+    data = mujoco.MjData(model)
+    hand = [g for g in range(model.ngeom) if model.geom_group[g] == 3
+            and model.geom_bodyid[g] == model.body(f"{touch.side}_hand").id]
+    head = [g for g in range(model.ngeom) if model.geom_group[g] == 3
+            and model.geom_bodyid[g] == model.body("head").id]
+    address = [model.joint(j).qposadr[0] for j in demo.joint_names]
+    first, last = np.searchsorted(demo.times, [touch.start, touch.end])
+    fromto, best = np.zeros(6), math.inf
+    for frame in range(first, last + 1):
+        data.qpos[:] = 0.0
+        data.qpos[address] = demo.human_qpos[frame]
+        mujoco.mj_kinematics(model, data)
+        best = min(best, min(mujoco.mj_geomDistance(model, data, a, b, 0.5, fromto)
+                             for a in hand for b in head))
+    return best
+
+
+@pytest.mark.parametrize("region", FACE_REGIONS)
+def test_a_face_touch_brings_the_hand_to_the_face_and_changes_nothing_before_it(region):
+    subject = subject_from_name("p50-male")
+    touch = FaceTouch(0.5, region, "left")
+    clean = run_script("apron", subject, script_for("apron"))
+    demo = run_script("apron", subject, script_for("apron"), touches=(touch,))
+    *cut_short, done = demo.face_touches
+    assert done.reached and not any(t.reached for t in cut_short)
+    assert done.region == region and demo.face_touches[0].start >= touch.time
+    # The hand comes within 2 cm of the face's surface (1 cm is the IK's
+    # clearance), and every frame before the first attempt is the clean
+    # demo's, bit for bit.
+    assert _hand_face_gap(demo, done) < 0.02
+    before = int(np.searchsorted(demo.times, demo.face_touches[0].start))
+    assert before > 0
+    np.testing.assert_array_equal(demo.human_qpos[:before], clean.human_qpos[:before])
+    np.testing.assert_array_equal(demo.part_poses[:before], clean.part_poses[:before])
+    assert not demo.ppe_state["on_body"][-1]
+
+
+def test_a_touch_waits_for_a_free_hand_and_one_due_after_the_end_never_happens():
+    """Both hands hold the hood's fringe from the grasp to the left hand's release."""
+    subject = subject_from_name("p50-male")
+    clean = run_script("hood", subject, script_for("hood"))
+    grasps = [e.time for e in clean.grasp_events if e.action == "grasp"]
+    first_release = min(e.time for e in clean.grasp_events if e.action == "release")
+    due = 0.5 * (max(grasps) + first_release)
+    demo = run_script("hood", subject, script_for("hood"),
+                      touches=(FaceTouch(due, "mouth", "right"),))
+    assert [t.reached for t in demo.face_touches][-1]
+    assert demo.face_touches[0].start >= first_release - 1e-9
+    late = run_script("hood", subject, script_for("hood"),
+                      touches=(FaceTouch(10 * clean.duration, "mouth", "right"),))
+    assert late.face_touches == ()
+    np.testing.assert_array_equal(late.human_qpos, clean.human_qpos)
+
+
+def test_demonstration_files_keep_technique_touches_and_the_subjects_behaviour(tmp_path):
+    subject = dataclasses.replace(subject_from_name("p5-female"), behaviour=draw_behaviour(3))
+    subject = dataclasses.replace(subject, behaviour=subject.behaviour.with_techniques(
+        {"goggles": "front_grab"}))
+    behaviour = subject.behaviour.item("goggles")
+    subject = dataclasses.replace(subject, behaviour=Behaviour(
+        {**subject.behaviour.items,
+         "goggles": ItemBehaviour("front_grab", (FaceTouch(0.2, "cheek", "left"),))}))
+    assert behaviour.technique == "front_grab"
+    demo = generate_demonstration("goggles", subject)
+    assert demo.technique == "front_grab" and len(demo.face_touches) == 1
+    back = load_demonstration(save_demonstration(demo, tmp_path / "demo.npz"))
+    assert back.technique == demo.technique and back.face_touches == demo.face_touches
+    assert back.subject == subject
+    np.testing.assert_array_equal(back.human_qpos, demo.human_qpos)
+
+
+def test_an_unknown_technique_names_the_valid_ones():
+    with pytest.raises(UnknownNameError, match="cdc, front_grab"):
+        generate_demonstration("goggles", subject_from_name("p50-male"), technique="backflip")
+    with pytest.raises(UnknownNameError, match="waist"):
+        script_for("apron", "cdc")
+
+
+def test_the_recording_marks_each_face_touch(tmp_path):
+    import rerun as rr
+
+    from doffsim.process.processed import process_demonstration
+    from doffsim.study.recordings import record_demonstration
+
+    subject = subject_from_name("p50-male")
+    demo = run_script("goggles", subject, script_for("goggles"),
+                      touches=(FaceTouch(0.2, "nose", "left"),))
+    path = tmp_path / "g.rrd"
+    record_demonstration(path, demo, process_demonstration(demo), 0.1)
+    texts = []
+    for chunk in rr.chunk.RrdReader(path).stream().to_chunks():
+        if chunk.entity_path == "/markers/events/face_touches":
+            batch = chunk.to_record_batch()
+            texts += [row[0] for row in batch.column("TextLog:text").to_pylist()]
+    (touch,) = demo.face_touches
+    assert texts == ["face touch: left hand to the nose", "face touch: left hand back"]
+    assert touch.reached
+
+
+def test_an_assisted_trial_counts_the_touches_its_own_steps_replay():
+    """The coverall's unzipping is replayed in the assisted trial, a touch before it too."""
+    from doffsim.process.processed import process_demonstration
+    from doffsim.study.unit import replayed_touches
+
+    subject = subject_from_name("p50-male")
+    demo = run_script("coverall", subject, script_for("coverall"),
+                      touches=(FaceTouch(0.3, "mouth", "left"),))
+    assert demo.face_touches[-1].reached
+    steps = process_demonstration(demo)[0].person_steps
+    assert steps is not None and demo.times[steps.demo_frames - 1] > demo.face_touches[-1].end
+    assert replayed_touches(demo, steps) == 1
+    assert replayed_touches(demo, None) is None
