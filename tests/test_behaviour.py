@@ -72,6 +72,9 @@ def _write(tmp_path, rows):
     (lambda rows: [r.replace(",0.56,fraction,", ",0.66,fraction,") for r in rows], "sum to"),
     (lambda rows: [*rows, rows[0]], "twice"),
     (lambda rows: [rows[0].rsplit(",", 1)[0] + ","], "source"),
+    (lambda rows: [r for r in rows if not r.startswith("adjustment,*,window")], "window"),
+    (lambda rows: [r.replace("adjustment,goggles,", "adjustment,hood,") for r in rows],
+     "hood/probability"),
 ])
 def test_a_bad_rates_file_is_refused_naming_the_problem(tmp_path, rows, match):
     with pytest.raises(DoffsimError, match=match):
@@ -239,10 +242,15 @@ def test_demonstration_files_keep_technique_touches_and_the_subjects_behaviour(t
         {**subject.behaviour.items,
          "goggles": ItemBehaviour("front_grab", (FaceTouch(0.2, "cheek", "left"),))}))
     assert behaviour.technique == "front_grab"
+    subject = dataclasses.replace(subject, behaviour=Behaviour(
+        {**subject.behaviour.items, "goggles": dataclasses.replace(
+            subject.behaviour.item("goggles"), adjustments=(0.1,))}))
     demo = generate_demonstration("goggles", subject)
     assert demo.technique == "front_grab" and len(demo.face_touches) == 1
+    assert len(demo.adjustments) == 1
     back = load_demonstration(save_demonstration(demo, tmp_path / "demo.npz"))
     assert back.technique == demo.technique and back.face_touches == demo.face_touches
+    assert back.adjustments == demo.adjustments
     assert back.subject == subject
     np.testing.assert_array_equal(back.human_qpos, demo.human_qpos)
 
@@ -288,3 +296,32 @@ def test_an_assisted_trial_counts_the_touches_its_own_steps_replay():
     assert steps is not None and demo.times[steps.demo_frames - 1] > demo.face_touches[-1].end
     assert replayed_touches(demo, steps) == 1
     assert replayed_touches(demo, None) is None
+
+
+def test_an_adjustment_pushes_the_goggles_up_and_leaves_the_grasps_alone():
+    """The hand pushes the worn goggles up on the face by contact, with no grasp event."""
+    subject = subject_from_name("p50-male")
+    clean = run_script("goggles", subject, script_for("goggles"))
+    demo = run_script("goggles", subject, script_for("goggles"), adjustments=(0.5,))
+    (done,) = demo.adjustments
+    assert done.reached and done.site == "frame_side" and done.side == "right"
+    first, last = np.searchsorted(demo.times, [done.start, done.end])
+    lift = demo.part_poses[first:last + 1, 0, 2, 3] - demo.part_poses[first, 0, 2, 3]
+    assert lift.max() > 0.005  # [m]: the contact carried the goggles up
+    assert demo.ppe_state["on_body"][last]  # still worn after it
+    assert not demo.ppe_state["on_body"][-1]
+    assert [(e.grasper, e.site, e.action) for e in demo.grasp_events] == [
+        (e.grasper, e.site, e.action) for e in clean.grasp_events]
+    np.testing.assert_array_equal(demo.human_qpos[:first], clean.human_qpos[:first])
+    with pytest.raises(InvalidValueError, match="no adjustment"):
+        run_script("hood", subject, script_for("hood"), adjustments=(0.5,))
+
+
+def test_adjustments_are_drawn_with_the_files_probability(rates):
+    n = 2000
+    drawn = [draw_item_behaviour(seed, "goggles", rates).adjustments for seed in range(n)]
+    p = rates.adjust_probability["goggles"]
+    share = sum(bool(d) for d in drawn) / n
+    assert abs(share - p) <= 4.0 * math.sqrt(p * (1 - p) / n)
+    assert all(0.0 <= t <= rates.adjust_window for d in drawn for t in d)
+    assert all(not draw_item_behaviour(seed, "hood", rates).adjustments for seed in range(50))

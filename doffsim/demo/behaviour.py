@@ -1,4 +1,4 @@
-"""How a simulated person doffs: a technique per item and habitual face touches.
+"""How a simulated person doffs: a technique per item, habitual face touches, adjustments.
 
 The rates come from one data file, ``models/human/behaviour.csv``, each row
 with its source (``BEHAVIOUR_DATA.md``) or marked ``assumption`` with the
@@ -8,7 +8,10 @@ reason. :func:`load_behaviour_rates` reads and checks it;
 * a technique per item, with the file's probabilities;
 * face touches per item as a Poisson process of the file's hourly rate over
   :data:`TOUCH_HORIZON` seconds of the item's demonstration, each touch's
-  face region and hand drawn with the file's fractions.
+  face region and hand drawn with the file's fractions;
+* for the goggles, at most one adjustment (the item
+  pushed up on the face, ``doffsim.demo.adjustment``), with the file's
+  probability, due at a uniform time in the file's window.
 
 Every draw of an item comes from its own stream,
 ``SeedSequence(seed, spawn_key=(BEHAVIOUR_STREAM, crc32(item)))``, so it
@@ -32,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from doffsim.demo.adjustment import ADJUST_SITES
 from doffsim.demo.techniques import CLEAN_TECHNIQUES, TECHNIQUES, check_technique
 from doffsim.errors import DoffsimError, InvalidValueError, unknown_name
 from doffsim.human.names import SIDES
@@ -51,10 +55,11 @@ BEHAVIOUR_STREAM = zlib.crc32(b"doffsim.behaviour")
 #: The file's columns.
 COLUMNS = ("kind", "item", "name", "value", "unit", "status", "source")
 #: Row kinds, their units, and the ``status`` words a row may carry.
-KINDS = ("technique", "face_touch")
+KINDS = ("technique", "face_touch", "adjustment")
 STATUSES = ("measured", "derived", "assumption")
 _FACE_TOUCH_ROWS = {"rate": "per_hour", **dict.fromkeys(FACE_REGIONS, "fraction"),
                     "left_hand": "fraction", "reach": "s", "dwell": "s", "back": "s"}
+_ADJUSTMENT_ROWS = {"window": "s", "reach": "s", "dwell": "s", "back": "s"}
 #: Fractions must sum to 1 within this.
 SUM_TOLERANCE = 1e-6
 
@@ -99,10 +104,13 @@ class ItemBehaviour:
     Attributes:
         technique: The technique (``doffsim.demo.techniques.TECHNIQUES[item]``).
         face_touches: The touches due during its demonstration, in time order.
+        adjustments: When adjustments of the item are due [s], in time order
+            (``doffsim.demo.adjustment``; none for an item without one).
     """
 
     technique: str
     face_touches: tuple[FaceTouch, ...] = ()
+    adjustments: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -138,8 +146,17 @@ class Behaviour:
             if any(b.time < a.time for a, b in itertools.pairwise(touches)):
                 raise InvalidValueError(f"Behaviour.items[{item!r}].face_touches must be in "
                                         "time order")
+            times = tuple(b.adjustments)
+            if any(isinstance(t, bool) or not isinstance(t, (int, float, np.floating))
+                   or not 0 <= t < math.inf for t in times) or list(times) != sorted(times):
+                raise InvalidValueError(f"Behaviour.items[{item!r}].adjustments must be times "
+                                        f">= 0 [s] in order; got {times!r}")
+            if times and item not in ADJUST_SITES:
+                raise InvalidValueError(f"the {item} has no adjustment (items with one: "
+                                        f"{', '.join(ADJUST_SITES)})")
         object.__setattr__(self, "items", FrozenMap(
-            {i: replace(self.items[i], face_touches=tuple(self.items[i].face_touches))
+            {i: replace(self.items[i], face_touches=tuple(self.items[i].face_touches),
+                        adjustments=tuple(float(t) for t in self.items[i].adjustments))
              for i in PPE_ITEMS}))
 
     def __eq__(self, other: object) -> bool:
@@ -175,8 +192,9 @@ class Behaviour:
         return Behaviour(FrozenMap(items))
 
     def without_events(self) -> Behaviour:
-        """The same techniques, no face touches."""
-        return Behaviour(FrozenMap({i: replace(b, face_touches=()) for i, b in self.items.items()}))
+        """The same techniques, no face touches or adjustments."""
+        return Behaviour(FrozenMap({i: replace(b, face_touches=(), adjustments=())
+                                    for i, b in self.items.items()}))
 
 
 @dataclass(frozen=True)
@@ -191,6 +209,13 @@ class BehaviourRates:
         reach: A touch's reach to the face at nominal speed [s].
         dwell: The hand's rest at the face [s].
         back: The hand's way back [s].
+        adjust_probability: Item -> probability of one adjustment in its removal
+            (items of ``doffsim.demo.adjustment.ADJUST_SITES``).
+        adjust_window: An adjustment is due uniformly in the first this many
+            seconds of the demonstration [s].
+        adjust_reach: An adjustment's way to the item at nominal speed [s].
+        adjust_dwell: The hand's rest on the item after the push [s].
+        adjust_back: Its way back [s].
         sources: (kind, item, name) -> (status, source) of every row.
     """
 
@@ -201,6 +226,11 @@ class BehaviourRates:
     reach: float
     dwell: float
     back: float
+    adjust_probability: Mapping[str, float]
+    adjust_window: float
+    adjust_reach: float
+    adjust_dwell: float
+    adjust_back: float
     sources: Mapping[tuple[str, str, str], tuple[str, str]]
 
 
@@ -232,6 +262,8 @@ def load_behaviour_rates(path: str | os.PathLike[str] = ...) -> BehaviourRates:
         raise InvalidValueError(f"{where} cannot be read: {exc}") from exc
     techniques: dict[str, dict[str, float]] = {}
     touch: dict[str, float] = {}
+    adjust: dict[str, float] = {}
+    adjust_probability: dict[str, float] = {}
     sources: dict[tuple[str, str, str], tuple[str, str]] = {}
     for line, row in enumerate(rows, start=2):
         at = f"{where}, line {line}"
@@ -262,6 +294,21 @@ def load_behaviour_rates(path: str | os.PathLike[str] = ...) -> BehaviourRates:
                 raise InvalidValueError(f"{at}: a technique's value is a probability in [0, 1] "
                                         f"(unit 'probability'); got {value} {unit!r}")
             techniques.setdefault(item, {})[name] = value
+        elif kind == "adjustment":
+            if name == "probability" and item in ADJUST_SITES:
+                if unit != "probability" or not 0.0 <= value <= 1.0:
+                    raise InvalidValueError(f"{at}: an adjustment's probability is in [0, 1] "
+                                            f"(unit 'probability'); got {value} {unit!r}")
+                adjust_probability[item] = value
+            elif item == "*" and name in _ADJUSTMENT_ROWS:
+                if unit != _ADJUSTMENT_ROWS[name] or value < 0:
+                    raise InvalidValueError(f"{at}: adjustment {name} is a duration >= 0 "
+                                            f"[{_ADJUSTMENT_ROWS[name]}]; got {value} {unit!r}")
+                adjust[name] = value
+            else:
+                raise unknown_name(f"{at}: adjustment row", f"{item}/{name}",
+                                   [f"{i}/probability" for i in ADJUST_SITES]
+                                   + [f"*/{n}" for n in _ADJUSTMENT_ROWS])
         else:
             if item != "*" or name not in _FACE_TOUCH_ROWS:
                 raise unknown_name(f"{at}: face_touch row", f"{item}/{name}",
@@ -285,6 +332,10 @@ def load_behaviour_rates(path: str | os.PathLike[str] = ...) -> BehaviourRates:
     missing = [n for n in _FACE_TOUCH_ROWS if n not in touch]
     if missing:
         raise InvalidValueError(f"{where}: no face_touch row(s) {', '.join(missing)}")
+    missing = ([f"{i}/probability" for i in ADJUST_SITES if i not in adjust_probability]
+               + [f"*/{n}" for n in _ADJUSTMENT_ROWS if n not in adjust])
+    if missing:
+        raise InvalidValueError(f"{where}: no adjustment row(s) {', '.join(missing)}")
     regions = {r: touch[r] for r in FACE_REGIONS}
     if abs(sum(regions.values()) - 1.0) > SUM_TOLERANCE:
         raise InvalidValueError(f"{where}: the face regions' fractions sum to "
@@ -298,6 +349,11 @@ def load_behaviour_rates(path: str | os.PathLike[str] = ...) -> BehaviourRates:
         reach=touch["reach"],
         dwell=touch["dwell"],
         back=touch["back"],
+        adjust_probability=FrozenMap(adjust_probability),
+        adjust_window=adjust["window"],
+        adjust_reach=adjust["reach"],
+        adjust_dwell=adjust["dwell"],
+        adjust_back=adjust["back"],
         sources=FrozenMap(sources),
     )
 
@@ -315,7 +371,11 @@ def draw_item_behaviour(seed: int, item: str, rates: BehaviourRates) -> ItemBeha
     the technique (inverse CDF over ``TECHNIQUES[item]`` order); then per
     touch an exponential gap (rate ``face_touch_rate``) until past
     :data:`TOUCH_HORIZON`, a uniform double for the region (inverse CDF over
-    :data:`FACE_REGIONS`) and one for the hand (left below ``left_hand``).
+    :data:`FACE_REGIONS`) and one for the hand (left below ``left_hand``);
+    then, for an item with an adjustment, two uniform doubles: one adjustment
+    if the first is below its probability, due at the second times
+    ``adjust_window``. (The adjustment's draws come last, so the technique
+    and touches are those of a file without adjustments.)
     """
     seed = check_count("seed", seed, 0, 2**63 - 1)
     if item not in TECHNIQUES:
@@ -339,7 +399,12 @@ def draw_item_behaviour(seed: int, item: str, rates: BehaviourRates) -> ItemBeha
                     len(FACE_REGIONS) - 1)
             side = "left" if rng.random() < rates.left_hand else "right"
             touches.append(FaceTouch(t, FACE_REGIONS[k], side))
-    return ItemBehaviour(technique, tuple(touches))
+    adjustments: tuple[float, ...] = ()
+    if item in ADJUST_SITES:
+        happens, when = rng.random(), rng.random()
+        if happens < rates.adjust_probability[item]:
+            adjustments = (when * rates.adjust_window,)
+    return ItemBehaviour(technique, tuple(touches), adjustments)
 
 
 def draw_behaviour(seed: int, rates: BehaviourRates | None = None) -> Behaviour:
@@ -374,7 +439,8 @@ def behaviour_for_study(behaviour: Behaviour, mode: str,
 def behaviour_to_json(behaviour: Behaviour) -> dict:
     """The behaviour as a JSON object (files' subject headers)."""
     return {item: {"technique": b.technique,
-                   "face_touches": [[t.time, t.region, t.side] for t in b.face_touches]}
+                   "face_touches": [[t.time, t.region, t.side] for t in b.face_touches],
+                   "adjustments": list(b.adjustments)}
             for item, b in behaviour.items.items()}
 
 
@@ -391,16 +457,20 @@ def behaviour_from_json(obj: object, where: str) -> Behaviour:
     try:
         for item in PPE_ITEMS:
             entry = obj[item]
-            if not isinstance(entry, dict) or set(entry) != {"technique", "face_touches"}:
-                raise InvalidValueError(f"behaviour.{item} must be an object with 'technique' "
-                                        "and 'face_touches'")
+            if not isinstance(entry, dict) or not {"technique", "face_touches"} <= set(
+                    entry) <= {"technique", "face_touches", "adjustments"}:
+                raise InvalidValueError(f"behaviour.{item} must be an object with 'technique', "
+                                        "'face_touches' and 'adjustments'")
+            adjustments = entry.get("adjustments", [])
+            if not isinstance(adjustments, list):
+                raise InvalidValueError(f"behaviour.{item}.adjustments must be a list of times")
             touches = entry["face_touches"]
             if not isinstance(touches, list) or not all(
                     isinstance(t, list) and len(t) == 3 for t in touches):
                 raise InvalidValueError(f"behaviour.{item}.face_touches must be a list of "
                                         "[time, region, side]")
             items[item] = ItemBehaviour(entry["technique"],
-                                        tuple(FaceTouch(*t) for t in touches))
+                                        tuple(FaceTouch(*t) for t in touches), tuple(adjustments))
         return Behaviour(FrozenMap(items))
     except DoffsimError as exc:
         raise InvalidValueError(f"{where}: {exc}") from exc

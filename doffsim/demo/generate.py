@@ -13,29 +13,17 @@ from __future__ import annotations
 
 import importlib
 import itertools
+import math
 import zlib
 
 import mujoco
 import numpy as np
 
 from doffsim.context import RunContext, context_or_new
+from doffsim.demo.adjustment import ADJUST_LEGS, ADJUST_SITES, AdjustmentRecord
 from doffsim.demo.behaviour import BehaviourRates, FaceTouch, load_behaviour_rates
-from doffsim.demo.face_touch import (
-    APPROACH_CHECKED,
-    PATH_SAMPLES,
-    TOUCH_LEGS,
-    TOUCH_MARGIN,
-    TOUCH_OFF,
-    TOUCH_RETRIES,
-    TOUCH_SEED,
-    TOUCH_VIA,
-    TouchRecord,
-    arm_angles,
-    arm_geoms,
-    path_is_clear,
-    touch_point,
-    touches_item,
-)
+from doffsim.demo.excursion import Excursions
+from doffsim.demo.face_touch import TOUCH_LEGS, TouchRecord
 from doffsim.demo.scripts import script_for
 from doffsim.demo.steps import (
     Event,
@@ -135,12 +123,11 @@ class _ScriptRunner:
         self.part_names = tuple(model.body(b).name[len(PPE_PREFIX) :] for b in self.part_bodies)
         self.events: list[GraspEvent] = []
         self.touches: list[TouchRecord] = []
-        self._item_geoms = np.flatnonzero(np.isin(model.geom_bodyid, self.part_bodies)
-                                          & (model.geom_contype != 0))
-        self._scratch: mujoco.MjData | None = None  # posed for face-touch path checks
-        self._body: mujoco.MjData | None = None  # the IK's body, posed for hand-head gaps
-        self._arm_of = {side: np.array([j in names.arm_joints(side) for j in names.JOINTS])
-                        for side in names.SIDES}
+        self.adjustments: list[AdjustmentRecord] = []
+        self.item_geoms = np.flatnonzero(np.isin(model.geom_bodyid, self.part_bodies)
+                                         & (model.geom_contype != 0))
+        self.record_hz = RECORD_HZ
+        self.excursions = Excursions(self)
         self.frames: dict[str, list] = {
             "t": [],
             "q": [],
@@ -167,7 +154,7 @@ class _ScriptRunner:
         f["strap"].append(np.nan if state.strap_extension is None else state.strap_extension)
         f["ties"].append([name in state.released_ties for name in self.ties.names])
 
-    def _tick(self) -> None:
+    def tick(self) -> None:
         """One control period: servo targets (+ tremor), physics, ties, record."""
         style = self.subject.style
         dt = 1.0 / RECORD_HZ
@@ -195,15 +182,15 @@ class _ScriptRunner:
                 )
             release(self.data, grasper)
         elif isinstance(step, Wait):
-            self._hold(step.duration / self.subject.style.speed)
+            self.hold(step.duration / self.subject.style.speed)
         elif isinstance(step, Event):
             _event_function(step.name)(self.model, self.data, self.handle, **step.args)
         else:
             raise ScriptError(f"unknown script step {step!r}")
 
-    def _hold(self, seconds: float) -> None:
+    def hold(self, seconds: float) -> None:
         for _ in range(max(1, round(seconds * RECORD_HZ))):
-            self._tick()
+            self.tick()
 
     def _move(self, step: Move, noise: bool = True) -> None:
         style = self.subject.style
@@ -232,9 +219,9 @@ class _ScriptRunner:
         ticks = max(1, round(step.duration / style.speed * RECORD_HZ))
         for k in range(1, ticks + 1):
             self.q_target = q_from + minimum_jerk(k / ticks) * (q_to - q_from)
-            self._tick()
+            self.tick()
         if noise and style.pause > 0:  # a corrective reach runs straight on
-            self._hold(self.rng.exponential(style.pause))
+            self.hold(self.rng.exponential(style.pause))
 
     def _turned_hand(self, side: str, target) -> np.ndarray:
         """The hand's orientation now, turned by ``target.turn`` in its frame's axes (stance)."""
@@ -283,107 +270,36 @@ class _ScriptRunner:
         part = self.model.body(int(self.model.site_bodyid[site])).name[len(PPE_PREFIX) :]
         self.events.append(GraspEvent(self.data.time, grasper, step.site, part, "grasp"))
 
-    # Face touches ------------------------------------------------------------
+    # Face touches and adjustments (doffsim.demo.excursion) ----------------------
     def free_hands(self, next_step: Step | None) -> tuple[str, ...]:
         """The hands that hold no part and are not about to grasp one."""
         busy = {next_step.side} if isinstance(next_step, Grasp) else set()
         return tuple(side for side in names.SIDES if side not in busy
                      and not held_by(self.data, f"human/{side}"))
 
-    def plan_touch(self, touch: FaceTouch, side: str) -> tuple[np.ndarray, ...] | None:
-        """The arm's servo targets of a touch's way (via, off the face, at the face), or None.
-
-        None if the way is not clear of the worn item (``doffsim.demo.face_touch``).
-        """
-        world = touch_point(self.model, self.data, touch.region, side)
-        forward = self.data.xmat[self.model.body(HUMAN_PREFIX + "head").id].reshape(3, 3)[:, 0]
-        arm = self._arm_of[side]
-        q_back = self.q_target
-        q_via, seed = q_back.copy(), q_back.copy()
-        for q, angles in ((q_via, TOUCH_VIA), (seed, TOUCH_SEED)):
-            for joint, value in arm_angles(side, angles).items():
-                q[names.JOINTS.index(joint)] = value
-        way = [q_via]
-        for standoff in (TOUCH_OFF, 0.0):
-            for _ in range(TOUCH_RETRIES + 1):
-                point = world + standoff * forward
-                goal = self.T_stance_world[:3, :3] @ point + self.T_stance_world[:3, 3]
-                # The posture task keeps the elbow out as at the via posture (off the trunk).
-                result = self.ik.solve(seed, {side: HandTarget(goal)}, posture=q_via,
-                                       max_iterations=400)
-                gap = self._hand_head_gap(result.q, side)
-                if gap >= 0.0:
-                    break
-                standoff += TOUCH_MARGIN - gap  # the hand in the head: aim further out
-            way.append(np.where(arm, result.q, q_back))
-            seed = result.q
-        # The way from the via posture most of the way to the face (the hand's
-        # arrival may land on the item: the reach stops there).
-        s = np.linspace(0.0, 1.0, PATH_SAMPLES)[:, None]
-        path = np.concatenate([way[0] + s * (way[1] - way[0]),
-                               way[1] + APPROACH_CHECKED * s * (way[2] - way[1])])
-        if self._scratch is None:
-            self._scratch = mujoco.MjData(self.model)
-        clear = path_is_clear(self.model, self.data, self._scratch, self.handle.human.qpos, path,
-                              arm_geoms(self.model, side, ("upper_arm", "forearm")),
-                              self._item_geoms)
-        return tuple(way) if clear else None
-
-    def _hand_head_gap(self, q: np.ndarray, side: str) -> float:
-        """Least distance of the hand's collision geoms to the head's at ``q`` [m], < 0 inside."""
-        model = self.ik.model
-        if self._body is None:
-            self._body = mujoco.MjData(model)
-            self._head_geoms = arm_geoms(model, "", ("head",))
-        self._body.qpos[:] = q
-        mujoco.mj_kinematics(model, self._body)
-        fromto = np.zeros(6)
-        return min(mujoco.mj_geomDistance(model, self._body, int(a), int(b), 0.5, fromto)
-                   for a in arm_geoms(model, side, ("hand",)) for b in self._head_geoms)
-
     def face_touch(self, touch: FaceTouch, side: str, way: tuple[np.ndarray, ...],
                    rates: BehaviourRates) -> bool:
-        """One touch by the ``side`` hand along ``way`` (:meth:`plan_touch`), recorded.
+        """One touch by the ``side`` hand along ``way`` (``Excursions.plan_touch``), recorded.
 
         Returns:
-            False if the arm met the item on its way out (before the via
-            posture): it went back and the touch did not happen.
+            False if the arm met the item on its way out: the touch did not happen.
         """
-        speed = self.subject.style.speed
         start = self.data.time - self.frames["t"][0]
-        arm = self._arm_of[side]
-        q_back = self.q_target.copy()
-        limb = arm_geoms(self.model, side)
-
-        def go(q_from: np.ndarray, q_to: np.ndarray, seconds: float, stop: bool) -> bool:
-            ticks = max(1, round(seconds / speed * RECORD_HZ))
-            for k in range(1, ticks + 1):
-                self.q_target = q_from + minimum_jerk(k / ticks) * (q_to - q_from)
-                self._tick()
-                if stop and touches_item(self.data, limb, self._item_geoms):
-                    # The arm stops where it meets the item (servo targets where it is).
-                    self.q_target = np.where(arm, self.data.qpos[self.handle.human.qpos], q_back)
-                    return True
-            return False
-
-        reach, back = (rates.reach * f for f in TOUCH_LEGS), (rates.back * f for f in TOUCH_LEGS)
-        legs = zip((q_back, *way[:-1]), way, reach, strict=True)
-        q_from, q_to, seconds = next(legs)
-        if go(q_from, q_to, seconds, True):
-            go(self.q_target.copy(), q_back, rates.back * TOUCH_LEGS[0], False)
-            self.touches.append(TouchRecord(start, self.data.time - self.frames["t"][0],
-                                            touch.region, side, reached=False))
-            return False
-        for q_from, q_to, seconds in legs:
-            if go(q_from, q_to, seconds, True):
-                break
-        self._hold(rates.dwell / speed)
-        # Back the way it came: off the face first, then by the via posture.
-        for q_to, seconds in zip((*way[-2::-1], q_back), list(back)[::-1], strict=True):
-            go(self.q_target.copy(), q_to, seconds, False)
+        done = self.excursions.run(side, way, TOUCH_LEGS, rates.reach, rates.dwell, rates.back,
+                                   stop_on_item=True)
         self.touches.append(TouchRecord(start, self.data.time - self.frames["t"][0],
-                                        touch.region, side))
-        return True
+                                        touch.region, side, reached=done))
+        return done
+
+    def adjustment(self, task: str, way: tuple[np.ndarray, ...], rates: BehaviourRates) -> bool:
+        """One adjustment along ``way`` (``Excursions.plan_adjustment``), recorded."""
+        side, site = ADJUST_SITES[task]
+        start = self.data.time - self.frames["t"][0]
+        done = self.excursions.run(side, way, ADJUST_LEGS, rates.adjust_reach,
+                                   rates.adjust_dwell, rates.adjust_back, stop_on_item=False)
+        self.adjustments.append(AdjustmentRecord(start, self.data.time - self.frames["t"][0],
+                                                 site, side, reached=done))
+        return done
 
     def demonstration(self, task: str, stance: Stance, technique: str = "") -> Demonstration:
         check_warnings(self.data, f"the {task} demonstration")
@@ -412,6 +328,7 @@ class _ScriptRunner:
             source="scripted",
             technique=technique,
             face_touches=tuple(self.touches),
+            adjustments=tuple(self.adjustments),
         )
 
 
@@ -431,6 +348,7 @@ def run_script(
     *,
     context: RunContext | None = None,
     touches: tuple[FaceTouch, ...] = (),
+    adjustments: tuple[float, ...] = (),
     rates: BehaviourRates | None = None,
     technique: str = "",
 ) -> Demonstration:
@@ -444,7 +362,10 @@ def run_script(
         seed: Seed of the style noise; default derived from the subject's seed and the task.
         context: The run's scenes (default a fresh one).
         touches: Face touches to insert (``doffsim.demo.face_touch``), in time order.
-        rates: The touches' durations (default the shipped ``behaviour.csv``).
+        adjustments: When adjustments of the item are due [s], in time order
+            (``doffsim.demo.adjustment``; only items with an adjustment site).
+        rates: The touches' and adjustments' durations (default the shipped
+            ``behaviour.csv``).
         technique: The script's technique name, recorded in the demonstration.
 
     Raises:
@@ -463,25 +384,41 @@ def run_script(
     if not all(isinstance(t, FaceTouch) for t in touches) or any(
             b.time < a.time for a, b in itertools.pairwise(touches)):
         raise InvalidValueError("touches must be FaceTouch values in time order")
+    adjustments = tuple(adjustments)
+    if adjustments and task not in ADJUST_SITES:
+        raise InvalidValueError(f"the {task} has no adjustment (items with one: "
+                                f"{', '.join(ADJUST_SITES)})")
+    if any(not isinstance(t, (int, float)) or isinstance(t, bool) or not 0 <= t < math.inf
+           for t in adjustments) or list(adjustments) != sorted(adjustments):
+        raise InvalidValueError(f"adjustments must be times >= 0 [s] in order; got {adjustments}")
     model, handle = context_or_new(context).scene(subject.anthropometry, stance, ppe=task)
     if seed is None:
         seed = (subject.seed * 1_000_003 + zlib.crc32(task.encode())) % 2**32
     runner = _ScriptRunner(model, handle, subject, np.random.default_rng(seed))
     pending = list(touches)
-    if pending and rates is None:
+    adjusting = list(adjustments)
+    if (pending or adjusting) and rates is None:
         rates = load_behaviour_rates()
     for step in script:
+        now = runner.data.time - runner.frames["t"][0]
+        # An adjustment that is due, while the item is worn and its hand free.
+        if (adjusting and now >= adjusting[0] and ADJUST_SITES[task][0] in runner.free_hands(step)
+                and runner.reader.read(model, runner.data).on_body):
+            way = runner.excursions.plan_adjustment(task)
+            if way is not None and runner.adjustment(task, way, rates):
+                adjusting.pop(0)
         # Touches that are due, at this boundary, with a free hand (doffsim.demo.face_touch).
         while pending and runner.data.time - runner.frames["t"][0] >= pending[0].time:
             touch = pending[0]
             free = sorted(runner.free_hands(step), key=lambda side: side != touch.side)
-            planned = next(((side, plan) for side in free
-                            if (plan := runner.plan_touch(touch, side)) is not None), None)
+            planned = next(((side, way) for side in free
+                            if (way := runner.excursions.plan_touch(touch, side)) is not None),
+                           None)
             if planned is None or not runner.face_touch(touch, *planned, rates):
                 break  # no hand can now: at a later boundary
             pending.pop(0)
         runner.run(step)
-    runner._hold(TAIL_SECONDS)
+    runner.hold(TAIL_SECONDS)
     return runner.demonstration(task, stance, technique)
 
 
@@ -515,5 +452,6 @@ def generate_demonstration(
     behaviour = subject.behaviour.item(task)
     name = behaviour.technique if technique is None else technique
     return run_script(task, subject, script_for(task, name), stance=stance, seed=seed,
-                      context=context, touches=behaviour.face_touches, rates=rates,
+                      context=context, touches=behaviour.face_touches,
+                      adjustments=behaviour.adjustments, rates=rates,
                       technique=check_technique(task, name))

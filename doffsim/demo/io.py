@@ -16,9 +16,9 @@ with ``allow_pickle=False``):
   - ``grasp_events``: list of ``{"time", "grasper", "site", "part", "action"}``;
   - ``technique``: the doffing technique (``""`` if unknown) and
     ``face_touches``: list of ``{"start", "end", "region", "side",
-    "reached"}`` (both
-    optional: files before the behaviour model have neither, read as ``""``
-    and none);
+    "reached"}``, ``adjustments``: list of ``{"start", "end", "site", "side",
+    "reached"}`` (all optional: files before the behaviour model have none,
+    read as ``""`` and none);
   - ``ppe_state``: list of ``{"name", "dtype", "entry"}``, one per channel,
     ``dtype`` a numpy dtype name (``"bool"``, ``"float64"``...), ``entry``
     the array holding it;
@@ -53,6 +53,7 @@ from typing import Any
 import numpy as np
 
 from doffsim import npzio
+from doffsim.demo.adjustment import AdjustmentRecord
 from doffsim.demo.face_touch import TouchRecord
 from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError, InvalidValueError
@@ -122,6 +123,7 @@ def demonstration_header(demo: Demonstration) -> dict[str, Any]:
         "grasp_events": [e._asdict() for e in demo.grasp_events],
         "technique": demo.technique,
         "face_touches": [t._asdict() for t in demo.face_touches],
+        "adjustments": [a._asdict() for a in demo.adjustments],
         "ppe_state": [
             {"name": name, "dtype": values.dtype.name, "entry": f"ppe_state_{i}"}
             for i, (name, values) in enumerate(demo.ppe_state.items())
@@ -172,6 +174,7 @@ def _demonstration_fields(
     stance = Stance(**h.numbers(h.get(header, "stance", dict, "stance"), Stance._fields, "stance"))
     events = [GraspEvent(*e) for e in h.events(header, "grasp_events", GraspEvent._fields)]
     touches = _face_touches(h, header) if "face_touches" in header else []
+    adjustments = _adjustments(h, header) if "adjustments" in header else []
     technique = h.get(header, "technique", str, "technique") if "technique" in header else ""
     arrays = {name: npzio.array_entry(where, entries, name) for name in ARRAY_ENTRIES}
     ppe_state = {}
@@ -209,6 +212,7 @@ def _demonstration_fields(
         source=h.get(header, "source", str, "source"),
         technique=technique,
         face_touches=tuple(touches),
+        adjustments=tuple(adjustments),
     )
 
 
@@ -225,3 +229,18 @@ def _face_touches(h: Header, header: dict[str, Any]) -> list[TouchRecord]:
                                    h.get(obj, "side", str, f"{label}.side"),
                                    h.get(obj, "reached", bool, f"{label}.reached")))
     return touches
+
+
+def _adjustments(h: Header, header: dict[str, Any]) -> list[AdjustmentRecord]:
+    """The ``adjustments`` list of the header (types checked; values by the Demonstration)."""
+    records = []
+    for i, obj in enumerate(h.get(header, "adjustments", list, "adjustments")):
+        label = f"adjustments[{i}]"
+        if not isinstance(obj, dict):
+            raise InvalidValueError(f"{h.where}: header field {label!r} must be an object")
+        records.append(AdjustmentRecord(h.number(obj, "start", f"{label}.start"),
+                                        h.number(obj, "end", f"{label}.end"),
+                                        h.get(obj, "site", str, f"{label}.site"),
+                                        h.get(obj, "side", str, f"{label}.side"),
+                                        h.get(obj, "reached", bool, f"{label}.reached")))
+    return records

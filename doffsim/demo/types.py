@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from doffsim.demo.adjustment import AdjustmentRecord
 from doffsim.demo.behaviour import FACE_REGIONS, Behaviour
 from doffsim.demo.face_touch import TouchRecord
 from doffsim.demo.techniques import check_technique
@@ -208,6 +209,9 @@ class Demonstration:
         face_touches: The face touches that happened and the attempts cut
             short, in time order, within the demonstration's span
             (``doffsim.demo.face_touch``).
+        adjustments: The adjustments of the item (pushed up on the face by a
+            hand) and the attempts cut short, in time order, within the span
+            (``doffsim.demo.adjustment``).
     """
 
     task: str
@@ -223,6 +227,7 @@ class Demonstration:
     source: str = "scripted"
     technique: str = ""
     face_touches: tuple[TouchRecord, ...] = ()
+    adjustments: tuple[AdjustmentRecord, ...] = ()
 
     def __post_init__(self) -> None:
         for name, value in _validated_fields(self).items():
@@ -349,8 +354,10 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
     if demo.technique:
         check_technique(demo.task, demo.technique)
     touches = _face_touches(demo.face_touches, times)
+    adjustments = _adjustments(demo.adjustments, times, demo.task)
     return {
         "face_touches": touches,
+        "adjustments": adjustments,
         "stance": stance,
         "times": times,
         "joint_names": joint_names,
@@ -388,6 +395,35 @@ def _face_touches(touches: object, times: np.ndarray) -> tuple[TouchRecord, ...]
         if out and start < out[-1].end:
             raise InvalidValueError(f"face_touches[{k}] starts before the one before it ends")
         out.append(TouchRecord(start, end, region, side, bool(reached)))
+    return tuple(out)
+
+
+def _adjustments(records: object, times: np.ndarray, task: str
+                 ) -> tuple[AdjustmentRecord, ...]:
+    """``records`` as AdjustmentRecords in time order within the span, or raises naming it."""
+    if isinstance(records, (str, bytes)) or not isinstance(records, (tuple, list)):
+        raise InvalidValueError(f"adjustments must be a sequence of AdjustmentRecord; got "
+                                f"{type(records).__name__}")
+    out = []
+    for k, record in enumerate(records):
+        if not isinstance(record, (tuple, list)) or len(record) != len(AdjustmentRecord._fields):
+            raise InvalidValueError(f"adjustments[{k}] must be an AdjustmentRecord; got "
+                                    f"{record!r}")
+        start, end, site, side, reached = record
+        start = real_scalar(f"adjustments[{k}].start", start, "a time [s]")
+        end = real_scalar(f"adjustments[{k}].end", end, "a time [s]")
+        if not times[0] <= start <= end <= times[-1]:
+            raise InvalidValueError(f"adjustments[{k}] runs from {start} to {end} s, not within "
+                                    f"the demonstration's [{times[0]}, {times[-1]}] s")
+        if site not in ITEM_GRASP_SITES[task]:
+            raise unknown_name(f"adjustments[{k}] site of the {task}", site,
+                               ITEM_GRASP_SITES[task])
+        if side not in SIDES:
+            raise unknown_name(f"adjustments[{k}] hand", side, SIDES)
+        if not isinstance(reached, (bool, np.bool_)):
+            raise InvalidValueError(f"adjustments[{k}].reached must be true or false; "
+                                    f"got {reached!r}")
+        out.append(AdjustmentRecord(start, end, site, side, bool(reached)))
     return tuple(out)
 
 

@@ -116,7 +116,7 @@ def record_execution(path: Path, execution: Execution, plan: Plan, eps_d: float)
 def record_demonstration(path: Path, demo: Demonstration,
                          processed: Sequence[ProcessedSegment], eps_d: float,
                          context: RunContext | None = None) -> None:
-    """A demonstration as a recording: its grasps, segments, changepoints, face touches marked."""
+    """A demonstration as a recording; grasps, segments, touches and adjustments marked."""
     model, handle, qpos, bodies = demonstration_scene(demo, context)
     markers = {"events/grasps": ([e.time for e in demo.grasp_events],
                                  [f"{e.grasper} {e.action} {e.site}" for e in demo.grasp_events])}
@@ -134,6 +134,13 @@ def record_demonstration(path: Path, demo: Demonstration,
             touch_t += [t.start, t.end]
             touch_l += [f"face touch: {what}", f"face touch: {t.side} hand back"]
         markers["events/face_touches"] = (touch_t, touch_l)
+    if demo.adjustments:
+        # The item pushed up on the face by a hand (doffsim.demo.adjustment).
+        markers["events/adjustments"] = (
+            [t for a in demo.adjustments for t in (a.start, a.end)],
+            [text for a in demo.adjustments for text in (
+                f"adjustment: {a.side} hand pushes the item at {a.site}"
+                + ("" if a.reached else " (cut short)"), f"adjustment: {a.side} hand back")])
     record_condition(path, model, handle, demo.times, qpos, eps_d=eps_d, markers=markers,
                      stance=demo.stance, part_poses=(bodies, demo.part_poses))
 

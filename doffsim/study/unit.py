@@ -65,7 +65,8 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
     rows = [StudyRow.scored(task, name, "unassisted", "",
                             score_demonstration(demo, config.eps_d, config.eps_e, context),
                             feasible=True, stance=demo.stance, technique=technique,
-                            face_touches=sum(t.reached for t in demo.face_touches))]
+                            face_touches=sum(t.reached for t in demo.face_touches),
+                            adjustments=sum(a.reached for a in demo.adjustments))]
     variants = tuple(v for v in ("transfer", "support")
                      if not (v == "support" and task in NO_SUPPORT))
     settings = PlannerSettings(variants=variants, population=config.population,
@@ -73,7 +74,11 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
                                style_noise=True, eps_d=config.eps_d, eps_e=config.eps_e,
                                grid=config.grid())
     processed = process_demonstration(demo, context=context)
-    replayed = replayed_touches(demo, processed[0].person_steps if processed else None)
+    steps = processed[0].person_steps if processed else None
+    replayed = replayed_touches(demo, steps)
+    replayed_adjustments = (None if steps is None else sum(
+        a.reached and a.end <= float(demo.times[steps.demo_frames - 1])
+        for a in demo.adjustments))
     best: dict[str, tuple] = {}
     notes: dict[str, str] = {}
     if not processed:
@@ -106,7 +111,8 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
             rows.append(StudyRow.scored(
                 task, name, condition, variant, trial, plan.scores, feasible=plan.feasible,
                 robot_penetration=execution.robot_penetration, stance=plan.stance,
-                technique=technique, face_touches=replayed, note=notes.get(variant, "")))
+                technique=technique, face_touches=replayed,
+                adjustments=replayed_adjustments, note=notes.get(variant, "")))
     chosen = choose_assisted(rows[1:])
     if chosen is not None:
         rows.append(chosen.as_assisted())

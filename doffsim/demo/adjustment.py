@@ -1,0 +1,61 @@
+"""Adjustments: a free hand pushes the worn item up on the face, and comes back.
+
+People adjust their PPE while they doff (a commonly listed doffing error,
+``BEHAVIOUR_DATA.md``: "adjusting an item during removal"): they push the
+goggles up on the nose. An
+adjustment (due at a time drawn in ``doffsim.demo.behaviour``) is carried out
+by the script runner like a face touch (``doffsim.demo.excursion``): at the
+first step boundary after it is due where its hand is free and the item is
+still worn, the hand goes by the via posture to :data:`TOUCH_OFF` in front of
+the item's site, onto it (the palm on the item, as the scripts' grasps
+approach), pushes it :data:`ADJUST_PUSH` up (the head's z axis: the contact
+carries the item with the hand), rests, and goes back the same way. No grasp
+is made: the item moves only by the contact, and the demonstration's grasp
+events are unchanged.
+
+Only the goggles have an adjustment. The face shield's (its lower edge
+pushed up 1.5 cm at ``visor_edge``) knocked the rigid shield off its
+forehead pads for 4 of 6 demonstrations (p5 female and p50 male, both
+techniques; measured), where a real shield's elastic would hold it; the
+apron, hood and coverall have no site a hand pushes them by (straightening
+the hood needs a grip, i.e. a grasp event the planners would take for a
+manipulation).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from doffsim.validation import FrozenMap
+
+#: Item -> (hand, site) of its adjustment: the goggles' frame on the
+#: wearer's right (the site the set-up step's hand holds,
+#: ``doffsim.scene.tasks.SETUP_GRIPS``).
+ADJUST_SITES = FrozenMap({"goggles": ("right", "frame_side")})
+#: How far the hand pushes the item up [m] (a doffsim choice: a nudge of the
+#: goggles up the nose, the visor lifted off the chin).
+ADJUST_PUSH = 0.015
+#: The palm comes to this far short of the site along its approach axis [m]
+#: (the scripts' grasps take the site 1 cm short of it).
+ADJUST_SHORT = 0.01
+#: The shares of the reach of its four legs: to the via posture, off the
+#: item, onto it, the push. A doffsim choice.
+ADJUST_LEGS = (0.4, 0.2, 0.2, 0.2)
+
+
+class AdjustmentRecord(NamedTuple):
+    """An adjustment as it happened in a demonstration.
+
+    Attributes:
+        start: When the hand left for the item [s, demonstration time].
+        end: When it was back [s].
+        site: The item's site the hand pushed (:data:`ADJUST_SITES`).
+        side: The hand (``"left"``/``"right"``).
+        reached: False for an attempt the item cut short on the arm's way out.
+    """
+
+    start: float
+    end: float
+    site: str
+    side: str
+    reached: bool = True
