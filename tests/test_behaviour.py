@@ -73,6 +73,7 @@ def _write(tmp_path, rows):
     (lambda rows: [*rows, rows[0]], "twice"),
     (lambda rows: [rows[0].rsplit(",", 1)[0] + ","], "source"),
     (lambda rows: [r for r in rows if not r.startswith("adjustment,*,window")], "window"),
+    (lambda rows: [r for r in rows if not r.startswith("slip,*,pause")], "pause"),
     (lambda rows: [r.replace("adjustment,goggles,", "adjustment,hood,") for r in rows],
      "hood/probability"),
 ])
@@ -244,13 +245,13 @@ def test_demonstration_files_keep_technique_touches_and_the_subjects_behaviour(t
     assert behaviour.technique == "front_grab"
     subject = dataclasses.replace(subject, behaviour=Behaviour(
         {**subject.behaviour.items, "goggles": dataclasses.replace(
-            subject.behaviour.item("goggles"), adjustments=(0.1,))}))
+            subject.behaviour.item("goggles"), adjustments=(0.1,), slips=(0,))}))
     demo = generate_demonstration("goggles", subject)
     assert demo.technique == "front_grab" and len(demo.face_touches) == 1
-    assert len(demo.adjustments) == 1
+    assert len(demo.adjustments) == 1 and len(demo.slips) == 1
     back = load_demonstration(save_demonstration(demo, tmp_path / "demo.npz"))
     assert back.technique == demo.technique and back.face_touches == demo.face_touches
-    assert back.adjustments == demo.adjustments
+    assert back.adjustments == demo.adjustments and back.slips == demo.slips
     assert back.subject == subject
     np.testing.assert_array_equal(back.human_qpos, demo.human_qpos)
 
@@ -325,3 +326,36 @@ def test_adjustments_are_drawn_with_the_files_probability(rates):
     assert abs(share - p) <= 4.0 * math.sqrt(p * (1 - p) / n)
     assert all(0.0 <= t <= rates.adjust_window for d in drawn for t in d)
     assert all(not draw_item_behaviour(seed, "hood", rates).adjustments for seed in range(50))
+
+
+@pytest.mark.parametrize(("task", "slip"), [("goggles", 0), ("hood", 1)])
+def test_a_slip_loses_the_grip_and_takes_it_again_in_one_phase(task, slip):
+    """The part slips out as the pull begins and is taken again: one phase for the planners."""
+    from doffsim.segment import MIN_DURATION, segment_demonstration
+
+    subject = subject_from_name("p50-male")
+    clean = run_script(task, subject, script_for(task))
+    demo = run_script(task, subject, script_for(task), slips=(slip,))
+    (slipped,) = demo.slips
+    grasps = [e for e in clean.grasp_events if e.action == "grasp"]
+    assert slipped.site == grasps[slip].site and slipped.side == grasps[slip].grasper[6:]
+    events = [(e.grasper, e.site, e.action) for e in demo.grasp_events]
+    grasper = f"human/{slipped.side}"
+    # Its grasp, the release as it slips (one control period later), the grasp again.
+    k = events.index((grasper, slipped.site, "release"))
+    assert (grasper, slipped.site, "grasp") in events[:k]
+    assert (grasper, slipped.site, "grasp") in events[k + 1:]
+    taken = [e.time for e in demo.grasp_events if e.grasper == grasper and e.action == "grasp"]
+    assert taken[0] < slipped.time < taken[1] and slipped.time - taken[0] < MIN_DURATION
+    assert len(segment_demonstration(demo)) == len(segment_demonstration(clean)) == 1
+    assert not demo.ppe_state["on_body"][-1]
+
+
+def test_slips_are_drawn_per_grasp_with_the_files_probability(rates):
+    n = 2000
+    drawn = [draw_item_behaviour(seed, "apron", rates).slips for seed in range(n)]
+    p = rates.slip_probability["apron"]
+    share = sum(0 in d for d in drawn) / n
+    assert abs(share - p) <= 4.0 * math.sqrt(p * (1 - p) / n)
+    assert rates.slip_probability["coverall"] == 0.0
+    assert all(not draw_item_behaviour(seed, "coverall", rates).slips for seed in range(50))

@@ -1,4 +1,4 @@
-"""Adjustments: a free hand pushes the worn item up on the face, and comes back.
+"""Adjustments and slips: a free hand pushes the worn item up; a grip lost and taken again.
 
 People adjust their PPE while they doff (a commonly listed doffing error,
 ``BEHAVIOUR_DATA.md``: "adjusting an item during removal"): they push the
@@ -12,6 +12,13 @@ approach), pushes it :data:`ADJUST_PUSH` up (the head's z axis: the contact
 carries the item with the hand), rests, and goes back the same way. No grasp
 is made: the item moves only by the contact, and the demonstration's grasp
 events are unchanged.
+
+A slip (its grasps drawn in ``doffsim.demo.behaviour``) happens as a script's
+new grasp is made: the part slips out of the fingers in the first control
+period of the pull (the grasp is released and recorded so, shorter than
+``doffsim.segment.MIN_DURATION``: the planners see one phase), the hand
+waits, then reaches for the site again with the script's corrections and
+takes it (:class:`SlipRecord`).
 
 Only the goggles have an adjustment. The face shield's (its lower edge
 pushed up 1.5 cm at ``visor_edge``) knocked the rigid shield off its
@@ -59,3 +66,17 @@ class AdjustmentRecord(NamedTuple):
     site: str
     side: str
     reached: bool = True
+
+
+class SlipRecord(NamedTuple):
+    """A grip that slipped: the hand lost the part as it began to pull and took it again.
+
+    Attributes:
+        time: When the grip slipped [s, demonstration time].
+        side: The hand (``"left"``/``"right"``).
+        site: The grasp site it had taken (and took again).
+    """
+
+    time: float
+    side: str
+    site: str

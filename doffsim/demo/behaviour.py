@@ -11,7 +11,8 @@ reason. :func:`load_behaviour_rates` reads and checks it;
   face region and hand drawn with the file's fractions;
 * for the goggles, at most one adjustment (the item
   pushed up on the face, ``doffsim.demo.adjustment``), with the file's
-  probability, due at a uniform time in the file's window.
+  probability, due at a uniform time in the file's window;
+* slips: each of the script's first grasps slips with the file's probability.
 
 Every draw of an item comes from its own stream,
 ``SeedSequence(seed, spawn_key=(BEHAVIOUR_STREAM, crc32(item)))``, so it
@@ -55,11 +56,15 @@ BEHAVIOUR_STREAM = zlib.crc32(b"doffsim.behaviour")
 #: The file's columns.
 COLUMNS = ("kind", "item", "name", "value", "unit", "status", "source")
 #: Row kinds, their units, and the ``status`` words a row may carry.
-KINDS = ("technique", "face_touch", "adjustment")
+KINDS = ("technique", "face_touch", "adjustment", "slip")
 STATUSES = ("measured", "derived", "assumption")
 _FACE_TOUCH_ROWS = {"rate": "per_hour", **dict.fromkeys(FACE_REGIONS, "fraction"),
                     "left_hand": "fraction", "reach": "s", "dwell": "s", "back": "s"}
 _ADJUSTMENT_ROWS = {"window": "s", "reach": "s", "dwell": "s", "back": "s"}
+_SLIP_ROWS = {"probability": "probability", "pause": "s"}
+#: Slips are drawn for a script's first this many new grasps (the scripts
+#: make one or two).
+SLIP_GRASPS = 4
 #: Fractions must sum to 1 within this.
 SUM_TOLERANCE = 1e-6
 
@@ -106,11 +111,13 @@ class ItemBehaviour:
         face_touches: The touches due during its demonstration, in time order.
         adjustments: When adjustments of the item are due [s], in time order
             (``doffsim.demo.adjustment``; none for an item without one).
+        slips: Which of the script's new grasps slip (0 the first), ascending.
     """
 
     technique: str
     face_touches: tuple[FaceTouch, ...] = ()
     adjustments: tuple[float, ...] = ()
+    slips: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -151,12 +158,18 @@ class Behaviour:
                    or not 0 <= t < math.inf for t in times) or list(times) != sorted(times):
                 raise InvalidValueError(f"Behaviour.items[{item!r}].adjustments must be times "
                                         f">= 0 [s] in order; got {times!r}")
+            slips = tuple(b.slips)
+            if any(isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0
+                   for k in slips) or list(slips) != sorted(set(slips)):
+                raise InvalidValueError(f"Behaviour.items[{item!r}].slips must be grasp indices "
+                                        f">= 0, ascending, each once; got {slips!r}")
             if times and item not in ADJUST_SITES:
                 raise InvalidValueError(f"the {item} has no adjustment (items with one: "
                                         f"{', '.join(ADJUST_SITES)})")
         object.__setattr__(self, "items", FrozenMap(
             {i: replace(self.items[i], face_touches=tuple(self.items[i].face_touches),
-                        adjustments=tuple(float(t) for t in self.items[i].adjustments))
+                        adjustments=tuple(float(t) for t in self.items[i].adjustments),
+                        slips=tuple(int(k) for k in self.items[i].slips))
              for i in PPE_ITEMS}))
 
     def __eq__(self, other: object) -> bool:
@@ -193,7 +206,7 @@ class Behaviour:
 
     def without_events(self) -> Behaviour:
         """The same techniques, no face touches or adjustments."""
-        return Behaviour(FrozenMap({i: replace(b, face_touches=(), adjustments=())
+        return Behaviour(FrozenMap({i: replace(b, face_touches=(), adjustments=(), slips=())
                                     for i, b in self.items.items()}))
 
 
@@ -216,6 +229,9 @@ class BehaviourRates:
         adjust_reach: An adjustment's way to the item at nominal speed [s].
         adjust_dwell: The hand's rest on the item after the push [s].
         adjust_back: Its way back [s].
+        slip_probability: Item -> probability that a new grasp's grip slips
+            (the ``*`` row, or the item's own row where it has one).
+        slip_pause: How long the hand waits before it reaches again [s].
         sources: (kind, item, name) -> (status, source) of every row.
     """
 
@@ -231,6 +247,8 @@ class BehaviourRates:
     adjust_reach: float
     adjust_dwell: float
     adjust_back: float
+    slip_probability: Mapping[str, float]
+    slip_pause: float
     sources: Mapping[tuple[str, str, str], tuple[str, str]]
 
 
@@ -264,6 +282,7 @@ def load_behaviour_rates(path: str | os.PathLike[str] = ...) -> BehaviourRates:
     touch: dict[str, float] = {}
     adjust: dict[str, float] = {}
     adjust_probability: dict[str, float] = {}
+    slip: dict[str, float] = {}
     sources: dict[tuple[str, str, str], tuple[str, str]] = {}
     for line, row in enumerate(rows, start=2):
         at = f"{where}, line {line}"
@@ -294,6 +313,16 @@ def load_behaviour_rates(path: str | os.PathLike[str] = ...) -> BehaviourRates:
                 raise InvalidValueError(f"{at}: a technique's value is a probability in [0, 1] "
                                         f"(unit 'probability'); got {value} {unit!r}")
             techniques.setdefault(item, {})[name] = value
+        elif kind == "slip":
+            if not ((item == "*" and name in _SLIP_ROWS)
+                    or (item in PPE_ITEMS and name == "probability")):
+                raise unknown_name(f"{at}: slip row", f"{item}/{name}",
+                                   [f"*/{n}" for n in _SLIP_ROWS]
+                                   + [f"{i}/probability" for i in PPE_ITEMS])
+            if unit != _SLIP_ROWS[name] or value < 0 or (unit == "probability" and value > 1):
+                raise InvalidValueError(f"{at}: slip {name} is out of range or not in "
+                                        f"{_SLIP_ROWS[name]!r}; got {value} {unit!r}")
+            slip[name if item == "*" else f"{item}/{name}"] = value
         elif kind == "adjustment":
             if name == "probability" and item in ADJUST_SITES:
                 if unit != "probability" or not 0.0 <= value <= 1.0:
@@ -336,6 +365,9 @@ def load_behaviour_rates(path: str | os.PathLike[str] = ...) -> BehaviourRates:
                + [f"*/{n}" for n in _ADJUSTMENT_ROWS if n not in adjust])
     if missing:
         raise InvalidValueError(f"{where}: no adjustment row(s) {', '.join(missing)}")
+    missing = [f"*/{n}" for n in _SLIP_ROWS if n not in slip]
+    if missing:
+        raise InvalidValueError(f"{where}: no slip row(s) {', '.join(missing)}")
     regions = {r: touch[r] for r in FACE_REGIONS}
     if abs(sum(regions.values()) - 1.0) > SUM_TOLERANCE:
         raise InvalidValueError(f"{where}: the face regions' fractions sum to "
@@ -354,6 +386,9 @@ def load_behaviour_rates(path: str | os.PathLike[str] = ...) -> BehaviourRates:
         adjust_reach=adjust["reach"],
         adjust_dwell=adjust["dwell"],
         adjust_back=adjust["back"],
+        slip_probability=FrozenMap({i: slip.get(f"{i}/probability", slip["probability"])
+                                    for i in PPE_ITEMS}),
+        slip_pause=slip["pause"],
         sources=FrozenMap(sources),
     )
 
@@ -374,8 +409,9 @@ def draw_item_behaviour(seed: int, item: str, rates: BehaviourRates) -> ItemBeha
     :data:`FACE_REGIONS`) and one for the hand (left below ``left_hand``);
     then, for an item with an adjustment, two uniform doubles: one adjustment
     if the first is below its probability, due at the second times
-    ``adjust_window``. (The adjustment's draws come last, so the technique
-    and touches are those of a file without adjustments.)
+    ``adjust_window``; then :data:`SLIP_GRASPS` uniform doubles, grasp k
+    slipping if the k-th is below ``slip_probability``. (Each kind's draws
+    come after the earlier kinds', so adding a kind changes none of them.)
     """
     seed = check_count("seed", seed, 0, 2**63 - 1)
     if item not in TECHNIQUES:
@@ -400,11 +436,14 @@ def draw_item_behaviour(seed: int, item: str, rates: BehaviourRates) -> ItemBeha
             side = "left" if rng.random() < rates.left_hand else "right"
             touches.append(FaceTouch(t, FACE_REGIONS[k], side))
     adjustments: tuple[float, ...] = ()
+    slips: tuple[int, ...] = ()
     if item in ADJUST_SITES:
         happens, when = rng.random(), rng.random()
         if happens < rates.adjust_probability[item]:
             adjustments = (when * rates.adjust_window,)
-    return ItemBehaviour(technique, tuple(touches), adjustments)
+    slips = tuple(k for k, u in enumerate(rng.random(SLIP_GRASPS))
+                  if u < rates.slip_probability[item])
+    return ItemBehaviour(technique, tuple(touches), adjustments, slips)
 
 
 def draw_behaviour(seed: int, rates: BehaviourRates | None = None) -> Behaviour:
@@ -440,7 +479,7 @@ def behaviour_to_json(behaviour: Behaviour) -> dict:
     """The behaviour as a JSON object (files' subject headers)."""
     return {item: {"technique": b.technique,
                    "face_touches": [[t.time, t.region, t.side] for t in b.face_touches],
-                   "adjustments": list(b.adjustments)}
+                   "adjustments": list(b.adjustments), "slips": list(b.slips)}
             for item, b in behaviour.items.items()}
 
 
@@ -458,19 +497,20 @@ def behaviour_from_json(obj: object, where: str) -> Behaviour:
         for item in PPE_ITEMS:
             entry = obj[item]
             if not isinstance(entry, dict) or not {"technique", "face_touches"} <= set(
-                    entry) <= {"technique", "face_touches", "adjustments"}:
+                    entry) <= {"technique", "face_touches", "adjustments", "slips"}:
                 raise InvalidValueError(f"behaviour.{item} must be an object with 'technique', "
                                         "'face_touches' and 'adjustments'")
-            adjustments = entry.get("adjustments", [])
-            if not isinstance(adjustments, list):
-                raise InvalidValueError(f"behaviour.{item}.adjustments must be a list of times")
+            adjustments, slips = entry.get("adjustments", []), entry.get("slips", [])
+            if not isinstance(adjustments, list) or not isinstance(slips, list):
+                raise InvalidValueError(f"behaviour.{item}.adjustments and .slips must be lists")
             touches = entry["face_touches"]
             if not isinstance(touches, list) or not all(
                     isinstance(t, list) and len(t) == 3 for t in touches):
                 raise InvalidValueError(f"behaviour.{item}.face_touches must be a list of "
                                         "[time, region, side]")
             items[item] = ItemBehaviour(entry["technique"],
-                                        tuple(FaceTouch(*t) for t in touches), tuple(adjustments))
+                                        tuple(FaceTouch(*t) for t in touches), tuple(adjustments),
+                                        tuple(slips))
         return Behaviour(FrozenMap(items))
     except DoffsimError as exc:
         raise InvalidValueError(f"{where}: {exc}") from exc

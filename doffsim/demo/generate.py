@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from doffsim.context import RunContext, context_or_new
-from doffsim.demo.adjustment import ADJUST_LEGS, ADJUST_SITES, AdjustmentRecord
+from doffsim.demo.adjustment import ADJUST_LEGS, ADJUST_SITES, AdjustmentRecord, SlipRecord
 from doffsim.demo.behaviour import BehaviourRates, FaceTouch, load_behaviour_rates
 from doffsim.demo.excursion import Excursions
 from doffsim.demo.face_touch import TOUCH_LEGS, TouchRecord
@@ -124,6 +124,10 @@ class _ScriptRunner:
         self.events: list[GraspEvent] = []
         self.touches: list[TouchRecord] = []
         self.adjustments: list[AdjustmentRecord] = []
+        self.slips: list[SlipRecord] = []
+        self.slip_at: frozenset[int] = frozenset()  # the new grasps that slip (0: the first)
+        self.slip_pause = 0.0
+        self.new_grasps = 0
         self.item_geoms = np.flatnonzero(np.isin(model.geom_bodyid, self.part_bodies)
                                          & (model.geom_contype != 0))
         self.record_hz = RECORD_HZ
@@ -243,13 +247,31 @@ class _ScriptRunner:
     def _grasp(self, step: Grasp) -> None:
         grasper = f"human/{step.side}"
         site = self.handle.ppe_item.grasp_sites[step.site]
-        hand = self.handle.human.grasp_sites[step.side]
         body = self.model.body(int(self.model.site_bodyid[site])).name
         if body in held_by(self.data, grasper):
             # Already held there: the hand changes its grip without letting go
             # (where the part is in the hand now, however far the weld gave).
             grasp(self.data, grasper, step.site, max_distance=REGRIP_REACH, pinch=step.pinch)
             return
+        self._take(step)
+        slips = self.new_grasps in self.slip_at
+        self.new_grasps += 1
+        if slips:
+            # The part slips out of the fingers as the pull begins; the hand
+            # waits, then reaches for it again (doffsim.demo.adjustment).
+            self.tick()
+            part = self.events[-1].part
+            release(self.data, grasper)
+            self.events.append(GraspEvent(self.data.time, grasper, "", part, "release"))
+            self.slips.append(SlipRecord(self.data.time, step.side, step.site))
+            self.hold(self.slip_pause / self.subject.style.speed)
+            self._take(step)
+
+    def _take(self, step: Grasp) -> None:
+        """The hand's corrective reaches to a site it does not hold, and the grasp (recorded)."""
+        grasper = f"human/{step.side}"
+        site = self.handle.ppe_item.grasp_sites[step.site]
+        hand = self.handle.human.grasp_sites[step.side]
         # Corrections with the palm facing the site; where those fall short
         # (the palm's orientation out of the arm's reach), as many more with
         # the hand turned as the arm allows. Only a reach that would have
@@ -329,6 +351,7 @@ class _ScriptRunner:
             technique=technique,
             face_touches=tuple(self.touches),
             adjustments=tuple(self.adjustments),
+            slips=tuple(sl._replace(time=sl.time - t0) for sl in self.slips),
         )
 
 
@@ -349,6 +372,7 @@ def run_script(
     context: RunContext | None = None,
     touches: tuple[FaceTouch, ...] = (),
     adjustments: tuple[float, ...] = (),
+    slips: tuple[int, ...] = (),
     rates: BehaviourRates | None = None,
     technique: str = "",
 ) -> Demonstration:
@@ -364,8 +388,9 @@ def run_script(
         touches: Face touches to insert (``doffsim.demo.face_touch``), in time order.
         adjustments: When adjustments of the item are due [s], in time order
             (``doffsim.demo.adjustment``; only items with an adjustment site).
-        rates: The touches' and adjustments' durations (default the shipped
-            ``behaviour.csv``).
+        slips: Which of the script's new grasps slip (0: the first), ascending.
+        rates: The touches', adjustments' and slips' durations (default the
+            shipped ``behaviour.csv``).
         technique: The script's technique name, recorded in the demonstration.
 
     Raises:
@@ -391,14 +416,20 @@ def run_script(
     if any(not isinstance(t, (int, float)) or isinstance(t, bool) or not 0 <= t < math.inf
            for t in adjustments) or list(adjustments) != sorted(adjustments):
         raise InvalidValueError(f"adjustments must be times >= 0 [s] in order; got {adjustments}")
+    slips = tuple(slips)
+    if any(isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0
+           for k in slips) or list(slips) != sorted(set(slips)):
+        raise InvalidValueError(f"slips must be grasp indices >= 0, ascending; got {slips}")
     model, handle = context_or_new(context).scene(subject.anthropometry, stance, ppe=task)
     if seed is None:
         seed = (subject.seed * 1_000_003 + zlib.crc32(task.encode())) % 2**32
     runner = _ScriptRunner(model, handle, subject, np.random.default_rng(seed))
     pending = list(touches)
     adjusting = list(adjustments)
-    if (pending or adjusting) and rates is None:
+    if (pending or adjusting or slips) and rates is None:
         rates = load_behaviour_rates()
+    if slips:
+        runner.slip_at, runner.slip_pause = frozenset(slips), rates.slip_pause
     for step in script:
         now = runner.data.time - runner.frames["t"][0]
         # An adjustment that is due, while the item is worn and its hand free.
@@ -453,5 +484,5 @@ def generate_demonstration(
     name = behaviour.technique if technique is None else technique
     return run_script(task, subject, script_for(task, name), stance=stance, seed=seed,
                       context=context, touches=behaviour.face_touches,
-                      adjustments=behaviour.adjustments, rates=rates,
+                      adjustments=behaviour.adjustments, slips=behaviour.slips, rates=rates,
                       technique=check_technique(task, name))

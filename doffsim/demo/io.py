@@ -17,7 +17,8 @@ with ``allow_pickle=False``):
   - ``technique``: the doffing technique (``""`` if unknown) and
     ``face_touches``: list of ``{"start", "end", "region", "side",
     "reached"}``, ``adjustments``: list of ``{"start", "end", "site", "side",
-    "reached"}`` (all optional: files before the behaviour model have none,
+    "reached"}``, ``slips``: list of ``{"time", "side", "site"}`` (all
+    optional: files before the behaviour model have none,
     read as ``""`` and none);
   - ``ppe_state``: list of ``{"name", "dtype", "entry"}``, one per channel,
     ``dtype`` a numpy dtype name (``"bool"``, ``"float64"``...), ``entry``
@@ -53,7 +54,7 @@ from typing import Any
 import numpy as np
 
 from doffsim import npzio
-from doffsim.demo.adjustment import AdjustmentRecord
+from doffsim.demo.adjustment import AdjustmentRecord, SlipRecord
 from doffsim.demo.face_touch import TouchRecord
 from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError, InvalidValueError
@@ -124,6 +125,7 @@ def demonstration_header(demo: Demonstration) -> dict[str, Any]:
         "technique": demo.technique,
         "face_touches": [t._asdict() for t in demo.face_touches],
         "adjustments": [a._asdict() for a in demo.adjustments],
+        "slips": [sl._asdict() for sl in demo.slips],
         "ppe_state": [
             {"name": name, "dtype": values.dtype.name, "entry": f"ppe_state_{i}"}
             for i, (name, values) in enumerate(demo.ppe_state.items())
@@ -175,6 +177,8 @@ def _demonstration_fields(
     events = [GraspEvent(*e) for e in h.events(header, "grasp_events", GraspEvent._fields)]
     touches = _face_touches(h, header) if "face_touches" in header else []
     adjustments = _adjustments(h, header) if "adjustments" in header else []
+    slips = ([SlipRecord(*e) for e in h.events(header, "slips", SlipRecord._fields)]
+             if "slips" in header else [])
     technique = h.get(header, "technique", str, "technique") if "technique" in header else ""
     arrays = {name: npzio.array_entry(where, entries, name) for name in ARRAY_ENTRIES}
     ppe_state = {}
@@ -213,6 +217,7 @@ def _demonstration_fields(
         technique=technique,
         face_touches=tuple(touches),
         adjustments=tuple(adjustments),
+        slips=tuple(slips),
     )
 
 

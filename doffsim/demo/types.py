@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from doffsim.demo.adjustment import AdjustmentRecord
+from doffsim.demo.adjustment import AdjustmentRecord, SlipRecord
 from doffsim.demo.behaviour import FACE_REGIONS, Behaviour
 from doffsim.demo.face_touch import TouchRecord
 from doffsim.demo.techniques import check_technique
@@ -212,6 +212,9 @@ class Demonstration:
         adjustments: The adjustments of the item (pushed up on the face by a
             hand) and the attempts cut short, in time order, within the span
             (``doffsim.demo.adjustment``).
+        slips: The grips that slipped and were taken again, in time order
+            (``doffsim.demo.adjustment``; each is also a release and a grasp
+            in ``grasp_events``).
     """
 
     task: str
@@ -228,6 +231,7 @@ class Demonstration:
     technique: str = ""
     face_touches: tuple[TouchRecord, ...] = ()
     adjustments: tuple[AdjustmentRecord, ...] = ()
+    slips: tuple[SlipRecord, ...] = ()
 
     def __post_init__(self) -> None:
         for name, value in _validated_fields(self).items():
@@ -355,7 +359,9 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
         check_technique(demo.task, demo.technique)
     touches = _face_touches(demo.face_touches, times)
     adjustments = _adjustments(demo.adjustments, times, demo.task)
+    slips = _slips(demo.slips, times, demo.task)
     return {
+        "slips": slips,
         "face_touches": touches,
         "adjustments": adjustments,
         "stance": stance,
@@ -424,6 +430,28 @@ def _adjustments(records: object, times: np.ndarray, task: str
             raise InvalidValueError(f"adjustments[{k}].reached must be true or false; "
                                     f"got {reached!r}")
         out.append(AdjustmentRecord(start, end, site, side, bool(reached)))
+    return tuple(out)
+
+
+def _slips(records: object, times: np.ndarray, task: str) -> tuple[SlipRecord, ...]:
+    """``records`` as SlipRecords in time order within the span, or raises naming it."""
+    if isinstance(records, (str, bytes)) or not isinstance(records, (tuple, list)):
+        raise InvalidValueError(f"slips must be a sequence of SlipRecord; got "
+                                f"{type(records).__name__}")
+    out = []
+    for k, record in enumerate(records):
+        if not isinstance(record, (tuple, list)) or len(record) != len(SlipRecord._fields):
+            raise InvalidValueError(f"slips[{k}] must be a SlipRecord; got {record!r}")
+        time, side, site = record
+        time = real_scalar(f"slips[{k}].time", time, "a time [s]")
+        if not times[0] <= time <= times[-1] or (out and time < out[-1].time):
+            raise InvalidValueError(f"slips[{k}] at {time} s is not in time order within the "
+                                    f"demonstration's [{times[0]}, {times[-1]}] s")
+        if site not in ITEM_GRASP_SITES[task]:
+            raise unknown_name(f"slips[{k}] site of the {task}", site, ITEM_GRASP_SITES[task])
+        if side not in SIDES:
+            raise unknown_name(f"slips[{k}] hand", side, SIDES)
+        out.append(SlipRecord(time, side, site))
     return tuple(out)
 
 

@@ -141,6 +141,9 @@ def record_demonstration(path: Path, demo: Demonstration,
             [text for a in demo.adjustments for text in (
                 f"adjustment: {a.side} hand pushes the item at {a.site}"
                 + ("" if a.reached else " (cut short)"), f"adjustment: {a.side} hand back")])
+    if demo.slips:
+        markers["events/slips"] = ([sl.time for sl in demo.slips],
+                                   [f"slip: {sl.side} hand lost {sl.site}" for sl in demo.slips])
     record_condition(path, model, handle, demo.times, qpos, eps_d=eps_d, markers=markers,
                      stance=demo.stance, part_poses=(bodies, demo.part_poses))
 

@@ -146,10 +146,11 @@ def _techniques(rows: Sequence[StudyRow], tasks: Sequence[str]) -> list[str]:
            "demonstrations (total, and the demonstrations with at least one); an assisted "
            "trial has only those its person's own steps replay (the coverall's unzipping): "
            "touches are not drawn for the rest of an assisted trial yet. Adjustments: the "
-           "goggles pushed up on the face in the unassisted demonstrations.", "",
+           "goggles pushed up on the face in the unassisted demonstrations; slips: grips "
+           "lost as the pull began and taken again.", "",
            "| item | technique | subjects | unassisted λ mean (std) | assisted λ mean (std) "
-           "| n assisted | face touches | demonstrations touched | adjustments |",
-           "|---|---|---|---|---|---|---|---|---|"]
+           "| n assisted | face touches | demonstrations touched | adjustments | slips |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for task in tasks:
         unassisted = [r for r in rows if r.task == task and r.condition == "unassisted"]
         for technique in sorted({r.technique for r in unassisted}):
@@ -161,11 +162,12 @@ def _techniques(rows: Sequence[StudyRow], tasks: Sequence[str]) -> list[str]:
             touches = [r.face_touches for r in unassisted if r.subject in mine
                        and r.face_touches is not None]
             adjusted = sum(r.adjustments or 0 for r in unassisted if r.subject in mine)
+            slipped = sum(r.slips or 0 for r in unassisted if r.subject in mine)
             u, a = describe(ua), describe(aa)
             out.append(f"| {task} | {technique or '–'} | {len(mine)} | {_fmt(u[0])} "
                        f"({_fmt(u[1])}) | {_fmt(a[0])} ({_fmt(a[1])}) | {len(aa)} | "
                        f"{sum(touches)} | {sum(t > 0 for t in touches)}/{len(touches)} | "
-                       f"{adjusted} |")
+                       f"{adjusted} | {slipped} |")
     out.append("")
     return out
 

@@ -35,7 +35,7 @@ CONDITIONS = ("unassisted", "assisted_transfer", "assisted_support", "assisted")
 #: Columns of ``scores.csv``.
 COLUMNS = (
     "task", "subject", "condition", "variant", "technique", "lambda", "lambda_setup",
-    "face_touches", "adjustments", "effort_reba",
+    "face_touches", "adjustments", "slips", "effort_reba",
     "effort_rula", "duration_s", "manipulability", "score", "feasible", "off_body", "safe",
     "success", "robot_penetration_m", "com_margin_m", "stance_x", "stance_y", "stance_theta",
     "note",
@@ -43,8 +43,8 @@ COLUMNS = (
 #: Decimals a row keeps of every number.
 DECIMALS = 10
 #: The unit files' layout: 5 keeps typed values with ``lambda_setup``,
-#: ``success``, ``com_margin_m``, ``technique``, ``face_touches`` and
-#: ``adjustments`` (an
+#: ``success``, ``com_margin_m``, ``technique``, ``face_touches``,
+#: ``adjustments`` and ``slips`` (an
 #: older doffsim's units, schemas 1 to 4, are computed again).
 UNIT_SCHEMA = 5
 #: Row field -> its column, for the numbers and flags (the stance has three).
@@ -57,7 +57,8 @@ _NUMBER_COLUMNS = (("hands_to_face", "lambda"), ("lambda_setup", "lambda_setup")
 _SIGNED_COLUMNS = (("com_margin", "com_margin_m"),)
 _FLAG_COLUMNS = ("feasible", "off_body", "safe", "success")
 #: Row field -> its column, for the counts (integers >= 0).
-_COUNT_COLUMNS = (("face_touches", "face_touches"), ("adjustments", "adjustments"))
+_COUNT_COLUMNS = (("face_touches", "face_touches"), ("adjustments", "adjustments"),
+                  ("slips", "slips"))
 _STANCE_COLUMNS = ("stance_x", "stance_y", "stance_theta")
 _TEXT_COLUMNS = ("task", "subject", "condition", "variant", "technique", "note")
 
@@ -95,6 +96,8 @@ class StudyRow:
         adjustments: Adjustments of the item in the trial (the goggles
             pushed up, ``doffsim.demo.adjustment``), counted like
             ``face_touches``.
+        slips: Grips that slipped and were taken again in the trial, counted
+            like ``face_touches``.
         effort_reba: E_REBA [score·s].
         effort_rula: E_RULA [score·s].
         duration: Duration [s] (column ``duration_s``).
@@ -123,6 +126,7 @@ class StudyRow:
     lambda_setup: float | None = None
     face_touches: int | None = None
     adjustments: int | None = None
+    slips: int | None = None
     effort_reba: float | None = None
     effort_rula: float | None = None
     duration: float | None = None

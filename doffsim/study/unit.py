@@ -66,7 +66,8 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
                             score_demonstration(demo, config.eps_d, config.eps_e, context),
                             feasible=True, stance=demo.stance, technique=technique,
                             face_touches=sum(t.reached for t in demo.face_touches),
-                            adjustments=sum(a.reached for a in demo.adjustments))]
+                            adjustments=sum(a.reached for a in demo.adjustments),
+                            slips=len(demo.slips))]
     variants = tuple(v for v in ("transfer", "support")
                      if not (v == "support" and task in NO_SUPPORT))
     settings = PlannerSettings(variants=variants, population=config.population,
@@ -79,6 +80,8 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
     replayed_adjustments = (None if steps is None else sum(
         a.reached and a.end <= float(demo.times[steps.demo_frames - 1])
         for a in demo.adjustments))
+    replayed_slips = (None if steps is None else sum(
+        sl.time <= float(demo.times[steps.demo_frames - 1]) for sl in demo.slips))
     best: dict[str, tuple] = {}
     notes: dict[str, str] = {}
     if not processed:
@@ -112,7 +115,8 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
                 task, name, condition, variant, trial, plan.scores, feasible=plan.feasible,
                 robot_penetration=execution.robot_penetration, stance=plan.stance,
                 technique=technique, face_touches=replayed,
-                adjustments=replayed_adjustments, note=notes.get(variant, "")))
+                adjustments=replayed_adjustments, slips=replayed_slips,
+                note=notes.get(variant, "")))
     chosen = choose_assisted(rows[1:])
     if chosen is not None:
         rows.append(chosen.as_assisted())
