@@ -27,14 +27,8 @@ from doffsim.demo import (
     save_demonstration,
     simulated_subjects,
 )
-from doffsim.demo.behaviour import (
-    Behaviour,
-    BehaviourRates,
-    FaceTouch,
-    ItemBehaviour,
-    draw_behaviour,
-    load_behaviour_rates,
-)
+from doffsim.demo.behaviour import Behaviour, FaceTouch, ItemBehaviour, draw_behaviour
+from doffsim.demo.behaviour_rates import BehaviourRates, load_behaviour_rates
 from doffsim.demo.face_touch import TouchRecord
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.techniques import TECHNIQUES

@@ -9,8 +9,6 @@ import numpy as np
 import pytest
 
 from doffsim.demo.behaviour import (
-    COLUMNS,
-    FACE_REGIONS,
     TOUCH_HORIZON,
     Behaviour,
     FaceTouch,
@@ -18,9 +16,13 @@ from doffsim.demo.behaviour import (
     behaviour_for_study,
     behaviour_from_json,
     behaviour_to_json,
-    default_rates_path,
     draw_behaviour,
     draw_item_behaviour,
+)
+from doffsim.demo.behaviour_rates import (
+    COLUMNS,
+    FACE_REGIONS,
+    default_rates_path,
     load_behaviour_rates,
 )
 from doffsim.demo.generate import generate_demonstration, run_script

@@ -45,7 +45,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from doffsim.demo.behaviour import FACE_REGIONS
+from doffsim.demo.behaviour_rates import FACE_REGIONS
 from doffsim.errors import unknown_name
 from doffsim.human import names
 from doffsim.scene.names import HUMAN_PREFIX

@@ -21,7 +21,8 @@ import numpy as np
 
 from doffsim.context import RunContext, context_or_new
 from doffsim.demo.adjustment import ADJUST_LEGS, ADJUST_SITES, AdjustmentRecord, SlipRecord
-from doffsim.demo.behaviour import BehaviourRates, FaceTouch, load_behaviour_rates
+from doffsim.demo.behaviour import FaceTouch
+from doffsim.demo.behaviour_rates import BehaviourRates, load_behaviour_rates
 from doffsim.demo.excursion import Excursions
 from doffsim.demo.face_touch import TOUCH_LEGS, TouchRecord
 from doffsim.demo.scripts import script_for

@@ -32,7 +32,8 @@ import re
 
 import numpy as np
 
-from doffsim.demo.behaviour import BehaviourRates, draw_behaviour, load_behaviour_rates
+from doffsim.demo.behaviour import draw_behaviour
+from doffsim.demo.behaviour_rates import BehaviourRates, load_behaviour_rates
 from doffsim.demo.types import MotionStyle, Subject, check_seed
 from doffsim.errors import InvalidValueError
 from doffsim.human.anthropometry import Anthropometry, parse_subject

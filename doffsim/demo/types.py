@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from doffsim.demo.adjustment import AdjustmentRecord, SlipRecord
-from doffsim.demo.behaviour import FACE_REGIONS, Behaviour
+from doffsim.demo.behaviour import Behaviour
+from doffsim.demo.behaviour_rates import FACE_REGIONS
 from doffsim.demo.face_touch import TouchRecord
 from doffsim.demo.techniques import check_technique
 from doffsim.errors import InvalidValueError, unknown_name

@@ -7,7 +7,8 @@ import hashlib
 import math
 from dataclasses import dataclass
 
-from doffsim.demo.behaviour import BEHAVIOURS, behaviour_for_study, default_rates_path
+from doffsim.demo.behaviour import BEHAVIOURS, behaviour_for_study
+from doffsim.demo.behaviour_rates import default_rates_path
 from doffsim.demo.subjects import MAX_SUBJECTS, simulated_subjects
 from doffsim.demo.techniques import check_technique
 from doffsim.demo.types import Subject
