@@ -289,7 +289,7 @@ def test_the_recording_marks_each_face_touch(tmp_path):
 def test_an_assisted_trial_counts_the_touches_its_own_steps_replay():
     """The coverall's unzipping is replayed in the assisted trial, a touch before it too."""
     from doffsim.process.processed import process_demonstration
-    from doffsim.study.unit import replayed_touches
+    from doffsim.study.unit import replayed_events
 
     subject = subject_from_name("p50-male")
     demo = run_script("coverall", subject, script_for("coverall"),
@@ -297,8 +297,8 @@ def test_an_assisted_trial_counts_the_touches_its_own_steps_replay():
     assert demo.face_touches[-1].reached
     steps = process_demonstration(demo)[0].person_steps
     assert steps is not None and demo.times[steps.demo_frames - 1] > demo.face_touches[-1].end
-    assert replayed_touches(demo, steps) == 1
-    assert replayed_touches(demo, None) is None
+    assert replayed_events(demo, steps).face_touches == 1
+    assert replayed_events(demo, None) is None
 
 
 def test_an_adjustment_pushes_the_goggles_up_and_leaves_the_grasps_alone():

@@ -52,6 +52,8 @@ TOUCH_HORIZON = 300.0
 SLIP_GRASPS = 4
 #: The behaviour's random stream (a spawn key apart from every other draw of a subject).
 BEHAVIOUR_STREAM = zlib.crc32(b"doffsim.behaviour")
+
+
 @dataclass(frozen=True)
 class FaceTouch:
     """One habitual face touch: a hand to a face region and back.
@@ -97,17 +99,76 @@ class ItemBehaviour:
     adjustments: tuple[float, ...] = ()
     slips: tuple[int, ...] = ()
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "face_touches", check_touches(self.face_touches))
+        object.__setattr__(self, "adjustments", check_due_times(self.adjustments))
+        object.__setattr__(self, "slips", check_slips(self.slips))
+
+
+def check_touches(touches: object) -> tuple[FaceTouch, ...]:
+    """``touches`` as a tuple of :class:`FaceTouch` in time order, or raises.
+
+    Raises:
+        InvalidValueError: For values that are not FaceTouch or not in time order.
+    """
+    touches = tuple(touches) if isinstance(touches, (tuple, list)) else touches
+    if not isinstance(touches, tuple) or not all(isinstance(t, FaceTouch) for t in touches):
+        raise InvalidValueError(f"face touches must be FaceTouch values; got {touches!r}")
+    if any(b.time < a.time for a, b in itertools.pairwise(touches)):
+        raise InvalidValueError("face touches must be in time order")
+    return touches
+
+
+def check_due_times(times: object) -> tuple[float, ...]:
+    """Adjustments' due times as floats >= 0 [s] in order, or raises.
+
+    Raises:
+        InvalidValueError: For a time that is not a finite number >= 0, or times out of order.
+    """
+    times = tuple(times) if isinstance(times, (tuple, list)) else times
+    if not isinstance(times, tuple) or any(
+            isinstance(t, bool) or not isinstance(t, (int, float, np.floating))
+            or not 0 <= t < math.inf for t in times) or list(times) != sorted(times):
+        raise InvalidValueError(f"adjustments must be times >= 0 [s] in order; got {times!r}")
+    return tuple(float(t) for t in times)
+
+
+def check_slips(slips: object) -> tuple[int, ...]:
+    """Slipping grasp indices as ints >= 0, ascending, each once, or raises.
+
+    Raises:
+        InvalidValueError: For an index that is not an integer >= 0, or indices out of order.
+    """
+    slips = tuple(slips) if isinstance(slips, (tuple, list)) else slips
+    if not isinstance(slips, tuple) or any(
+            isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0
+            for k in slips) or list(slips) != sorted(set(slips)):
+        raise InvalidValueError(f"slips must be grasp indices >= 0, ascending, each once; "
+                                f"got {slips!r}")
+    return tuple(int(k) for k in slips)
+
+
+def check_adjustable(item: str, times: tuple[float, ...]) -> None:
+    """Refuses adjustments of an item that has none (``doffsim.demo.adjustment``).
+
+    Raises:
+        InvalidValueError: Naming the item and the items with one.
+    """
+    if times and item not in ADJUST_SITES:
+        raise InvalidValueError(f"the {item} has no adjustment (items with one: "
+                                f"{', '.join(ADJUST_SITES)})")
+
 
 @dataclass(frozen=True)
 class Behaviour:
-    """A person's doffing behaviour: every item's technique and face touches.
+    """A person's doffing behaviour: every item's technique and events.
 
     Attributes:
         items: Item -> :class:`ItemBehaviour`, every item of ``PPE_ITEMS``.
 
     Raises:
-        InvalidValueError: For a missing item, an unknown technique, touches
-            that are not :class:`FaceTouch` or not in time order.
+        InvalidValueError: For a missing item, an unknown technique, or
+            adjustments of an item that has none.
     """
 
     items: Mapping[str, ItemBehaviour] = field(
@@ -124,31 +185,8 @@ class Behaviour:
                 raise InvalidValueError(f"Behaviour.items[{item!r}] must be an ItemBehaviour; "
                                         f"got {type(b).__name__}")
             check_technique(item, b.technique)
-            touches = tuple(b.face_touches)
-            if not all(isinstance(t, FaceTouch) for t in touches):
-                raise InvalidValueError(f"Behaviour.items[{item!r}].face_touches must be "
-                                        "FaceTouch values")
-            if any(b.time < a.time for a, b in itertools.pairwise(touches)):
-                raise InvalidValueError(f"Behaviour.items[{item!r}].face_touches must be in "
-                                        "time order")
-            times = tuple(b.adjustments)
-            if any(isinstance(t, bool) or not isinstance(t, (int, float, np.floating))
-                   or not 0 <= t < math.inf for t in times) or list(times) != sorted(times):
-                raise InvalidValueError(f"Behaviour.items[{item!r}].adjustments must be times "
-                                        f">= 0 [s] in order; got {times!r}")
-            slips = tuple(b.slips)
-            if any(isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0
-                   for k in slips) or list(slips) != sorted(set(slips)):
-                raise InvalidValueError(f"Behaviour.items[{item!r}].slips must be grasp indices "
-                                        f">= 0, ascending, each once; got {slips!r}")
-            if times and item not in ADJUST_SITES:
-                raise InvalidValueError(f"the {item} has no adjustment (items with one: "
-                                        f"{', '.join(ADJUST_SITES)})")
-        object.__setattr__(self, "items", FrozenMap(
-            {i: replace(self.items[i], face_touches=tuple(self.items[i].face_touches),
-                        adjustments=tuple(float(t) for t in self.items[i].adjustments),
-                        slips=tuple(int(k) for k in self.items[i].slips))
-             for i in PPE_ITEMS}))
+            check_adjustable(item, b.adjustments)
+        object.__setattr__(self, "items", FrozenMap({i: self.items[i] for i in PPE_ITEMS}))
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Behaviour) and dict(self.items) == dict(other.items)
@@ -182,10 +220,6 @@ class Behaviour:
             items[task] = replace(self.item(task), technique=check_technique(task, name))
         return Behaviour(FrozenMap(items))
 
-    def without_events(self) -> Behaviour:
-        """The same techniques, no face touches or adjustments."""
-        return Behaviour(FrozenMap({i: replace(b, face_touches=(), adjustments=(), slips=())
-                                    for i, b in self.items.items()}))
 
 
 def item_stream(seed: int, item: str) -> np.random.Generator:
@@ -195,7 +229,7 @@ def item_stream(seed: int, item: str) -> np.random.Generator:
 
 
 def draw_item_behaviour(seed: int, item: str, rates: BehaviourRates) -> ItemBehaviour:
-    """One item's technique and face touches for the subject of ``seed``.
+    """One item's technique and events for the subject of ``seed``.
 
     The draws, in this order from :func:`item_stream`: one uniform double for
     the technique (inverse CDF over ``TECHNIQUES[item]`` order); then per
@@ -231,7 +265,6 @@ def draw_item_behaviour(seed: int, item: str, rates: BehaviourRates) -> ItemBeha
             side = "left" if rng.random() < rates.left_hand else "right"
             touches.append(FaceTouch(t, FACE_REGIONS[k], side))
     adjustments: tuple[float, ...] = ()
-    slips: tuple[int, ...] = ()
     if item in ADJUST_SITES:
         happens, when = rng.random(), rng.random()
         if happens < rates.adjust_probability[item]:
@@ -294,7 +327,7 @@ def behaviour_from_json(obj: object, where: str) -> Behaviour:
             if not isinstance(entry, dict) or not {"technique", "face_touches"} <= set(
                     entry) <= {"technique", "face_touches", "adjustments", "slips"}:
                 raise InvalidValueError(f"behaviour.{item} must be an object with 'technique', "
-                                        "'face_touches' and 'adjustments'")
+                                        "'face_touches', 'adjustments' and 'slips'")
             adjustments, slips = entry.get("adjustments", []), entry.get("slips", [])
             if not isinstance(adjustments, list) or not isinstance(slips, list):
                 raise InvalidValueError(f"behaviour.{item}.adjustments and .slips must be lists")

@@ -28,6 +28,7 @@ from doffsim.demo.face_touch import (
     TOUCH_VIA,
     arm_angles,
     arm_geoms,
+    human_geoms,
     path_is_clear,
     touch_point,
     touches_item,
@@ -49,10 +50,14 @@ class Excursions:
         runner: The script runner (``doffsim.demo.generate._ScriptRunner``):
             its model, data, handle, IK, stance transform, servo targets,
             ticks and the worn item's geoms are used.
+        record_hz: The runner's control rate [Hz].
     """
 
-    def __init__(self, runner) -> None:
+    def __init__(self, runner, record_hz: float) -> None:
         self.runner = runner
+        self.record_hz = record_hz  # the runner's control rate [Hz]
+        self._arm = {side: np.array([j in names.arm_joints(side) for j in names.JOINTS])
+                     for side in names.SIDES}
         self._scratch: mujoco.MjData | None = None  # the scene, posed for path checks
         self._body: mujoco.MjData | None = None  # the IK's body, posed for hand-head gaps
         self._head_geoms = np.zeros(0, dtype=int)
@@ -65,7 +70,7 @@ class Excursions:
         for q, angles in ((q_via, TOUCH_VIA), (seed, TOUCH_SEED)):
             for joint, value in arm_angles(side, angles).items():
                 q[names.JOINTS.index(joint)] = value
-        return np.array([j in names.arm_joints(side) for j in names.JOINTS]), q_via, seed
+        return self._arm[side], q_via, seed
 
     def _solve(self, side: str, world: np.ndarray, seed: np.ndarray, q_via: np.ndarray,
                rotation: np.ndarray | None = None) -> np.ndarray:
@@ -96,12 +101,13 @@ class Excursions:
         model = self.runner.ik.model
         if self._body is None:
             self._body = mujoco.MjData(model)
-            self._head_geoms = arm_geoms(model, "", ("head",))
+            self._head_geoms = human_geoms(model, ("head",), prefix="")
         self._body.qpos[:] = q
         mujoco.mj_kinematics(model, self._body)
         fromto = np.zeros(6)
         return min(mujoco.mj_geomDistance(model, self._body, int(a), int(b), 0.5, fromto)
-                   for a in arm_geoms(model, side, ("hand",)) for b in self._head_geoms)
+                   for a in arm_geoms(model, side, ("hand",), prefix="")
+                   for b in self._head_geoms)
 
     def plan_touch(self, touch: FaceTouch, side: str) -> tuple[np.ndarray, ...] | None:
         """A touch's way (via, off the face, at the face), or None if it is not clear."""
@@ -161,12 +167,12 @@ class Excursions:
         """
         r = self.runner
         speed = r.subject.style.speed
-        arm = np.array([j in names.arm_joints(side) for j in names.JOINTS])
+        arm = self._arm[side]
         q_back = r.q_target.copy()
         limb = arm_geoms(r.model, side)
 
         def go(q_from: np.ndarray, q_to: np.ndarray, seconds: float, stop: bool) -> bool:
-            ticks = max(1, round(seconds / speed * r.record_hz))
+            ticks = max(1, round(seconds / speed * self.record_hz))
             for k in range(1, ticks + 1):
                 r.q_target = q_from + minimum_jerk(k / ticks) * (q_to - q_from)
                 r.tick()

@@ -157,17 +157,21 @@ PATH_SAMPLES = 12
 APPROACH_CHECKED = 0.7
 
 
-def arm_geoms(model: mujoco.MjModel, side: str, parts: tuple[str, ...] = ARM_BODIES
-              ) -> np.ndarray:
-    """Collision geom ids of one arm's ``parts`` (default the whole arm).
+def human_geoms(model: mujoco.MjModel, bodies: tuple[str, ...], prefix: str = HUMAN_PREFIX
+                ) -> np.ndarray:
+    """Collision geom ids of the person's named bodies (``"head"``, ``"left_hand"``...).
 
-    ``side`` ``""`` names bodies without a side (``arm_geoms(model, "", ("head",))``).
-    In a scene the bodies carry its ``human/`` prefix; in the human model alone, none.
+    ``prefix``: the bodies' prefix, the scene's ``human/`` by default, ``""``
+    in the human model alone (the IK's).
     """
-    prefix = HUMAN_PREFIX if model.nbody and any(
-        model.body(b).name.startswith(HUMAN_PREFIX) for b in range(model.nbody)) else ""
-    bodies = [model.body(prefix + (f"{side}_{part}" if side else part)).id for part in parts]
-    return np.flatnonzero(np.isin(model.geom_bodyid, bodies) & (model.geom_contype != 0))
+    ids = [model.body(prefix + body).id for body in bodies]
+    return np.flatnonzero(np.isin(model.geom_bodyid, ids) & (model.geom_contype != 0))
+
+
+def arm_geoms(model: mujoco.MjModel, side: str, parts: tuple[str, ...] = ARM_BODIES,
+              prefix: str = HUMAN_PREFIX) -> np.ndarray:
+    """Collision geom ids of one arm's ``parts`` (default the whole arm)."""
+    return human_geoms(model, tuple(f"{side}_{part}" for part in parts), prefix)
 
 
 def touches_item(data: mujoco.MjData, hand: np.ndarray, item_geoms: np.ndarray) -> bool:

@@ -12,8 +12,6 @@ with ``doffsim.scene.grasp`` welds, straps snap back, ties break
 from __future__ import annotations
 
 import importlib
-import itertools
-import math
 import zlib
 
 import mujoco
@@ -21,7 +19,13 @@ import numpy as np
 
 from doffsim.context import RunContext, context_or_new
 from doffsim.demo.adjustment import ADJUST_LEGS, ADJUST_SITES, AdjustmentRecord, SlipRecord
-from doffsim.demo.behaviour import FaceTouch
+from doffsim.demo.behaviour import (
+    FaceTouch,
+    check_adjustable,
+    check_due_times,
+    check_slips,
+    check_touches,
+)
 from doffsim.demo.behaviour_rates import BehaviourRates, load_behaviour_rates
 from doffsim.demo.excursion import Excursions
 from doffsim.demo.face_touch import TOUCH_LEGS, TouchRecord
@@ -101,7 +105,8 @@ class _ScriptRunner:
     """Steps a scene through a script and records it."""
 
     def __init__(
-        self, model: mujoco.MjModel, handle: SceneHandle, subject: Subject, rng: np.random.Generator
+        self, model: mujoco.MjModel, handle: SceneHandle, subject: Subject,
+        rng: np.random.Generator, slips: tuple[int, ...] = (), slip_pause: float = 0.0,
     ) -> None:
         self.model, self.handle, self.subject, self.rng = model, handle, subject, rng
         self.data = mujoco.MjData(model)
@@ -126,13 +131,12 @@ class _ScriptRunner:
         self.touches: list[TouchRecord] = []
         self.adjustments: list[AdjustmentRecord] = []
         self.slips: list[SlipRecord] = []
-        self.slip_at: frozenset[int] = frozenset()  # the new grasps that slip (0: the first)
-        self.slip_pause = 0.0
+        self.slip_at = frozenset(slips)  # the new grasps that slip (0: the first)
+        self.slip_pause = slip_pause  # [s] before the hand reaches again
         self.new_grasps = 0
         self.item_geoms = np.flatnonzero(np.isin(model.geom_bodyid, self.part_bodies)
                                          & (model.geom_contype != 0))
-        self.record_hz = RECORD_HZ
-        self.excursions = Excursions(self)
+        self.excursions = Excursions(self, RECORD_HZ)
         self.frames: dict[str, list] = {
             "t": [],
             "q": [],
@@ -294,6 +298,10 @@ class _ScriptRunner:
         self.events.append(GraspEvent(self.data.time, grasper, step.site, part, "grasp"))
 
     # Face touches and adjustments (doffsim.demo.excursion) ----------------------
+    def elapsed(self) -> float:
+        """Time since the demonstration's first frame [s]."""
+        return self.data.time - self.frames["t"][0]
+
     def free_hands(self, next_step: Step | None) -> tuple[str, ...]:
         """The hands that hold no part and are not about to grasp one."""
         busy = {next_step.side} if isinstance(next_step, Grasp) else set()
@@ -307,21 +315,20 @@ class _ScriptRunner:
         Returns:
             False if the arm met the item on its way out: the touch did not happen.
         """
-        start = self.data.time - self.frames["t"][0]
+        start = self.elapsed()
         done = self.excursions.run(side, way, TOUCH_LEGS, rates.reach, rates.dwell, rates.back,
                                    stop_on_item=True)
-        self.touches.append(TouchRecord(start, self.data.time - self.frames["t"][0],
-                                        touch.region, side, reached=done))
+        self.touches.append(TouchRecord(start, self.elapsed(), touch.region, side, reached=done))
         return done
 
     def adjustment(self, task: str, way: tuple[np.ndarray, ...], rates: BehaviourRates) -> bool:
         """One adjustment along ``way`` (``Excursions.plan_adjustment``), recorded."""
         side, site = ADJUST_SITES[task]
-        start = self.data.time - self.frames["t"][0]
+        start = self.elapsed()
         done = self.excursions.run(side, way, ADJUST_LEGS, rates.adjust_reach,
                                    rates.adjust_dwell, rates.adjust_back, stop_on_item=False)
-        self.adjustments.append(AdjustmentRecord(start, self.data.time - self.frames["t"][0],
-                                                 site, side, reached=done))
+        self.adjustments.append(AdjustmentRecord(start, self.elapsed(), site, side,
+                                                 reached=done))
         return done
 
     def demonstration(self, task: str, stance: Stance, technique: str = "") -> Demonstration:
@@ -406,41 +413,27 @@ def run_script(
     stance = Stance.parse(stance)
     if seed is not None:
         seed = check_seed(seed)
-    touches = tuple(touches)
-    if not all(isinstance(t, FaceTouch) for t in touches) or any(
-            b.time < a.time for a, b in itertools.pairwise(touches)):
-        raise InvalidValueError("touches must be FaceTouch values in time order")
-    adjustments = tuple(adjustments)
-    if adjustments and task not in ADJUST_SITES:
-        raise InvalidValueError(f"the {task} has no adjustment (items with one: "
-                                f"{', '.join(ADJUST_SITES)})")
-    if any(not isinstance(t, (int, float)) or isinstance(t, bool) or not 0 <= t < math.inf
-           for t in adjustments) or list(adjustments) != sorted(adjustments):
-        raise InvalidValueError(f"adjustments must be times >= 0 [s] in order; got {adjustments}")
-    slips = tuple(slips)
-    if any(isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0
-           for k in slips) or list(slips) != sorted(set(slips)):
-        raise InvalidValueError(f"slips must be grasp indices >= 0, ascending; got {slips}")
+    pending = list(check_touches(touches))
+    adjusting = list(check_due_times(adjustments))
+    check_adjustable(task, tuple(adjusting))
+    slips = check_slips(slips)
+    if (pending or adjusting or slips) and rates is None:
+        rates = load_behaviour_rates()
     model, handle = context_or_new(context).scene(subject.anthropometry, stance, ppe=task)
     if seed is None:
         seed = (subject.seed * 1_000_003 + zlib.crc32(task.encode())) % 2**32
-    runner = _ScriptRunner(model, handle, subject, np.random.default_rng(seed))
-    pending = list(touches)
-    adjusting = list(adjustments)
-    if (pending or adjusting or slips) and rates is None:
-        rates = load_behaviour_rates()
-    if slips:
-        runner.slip_at, runner.slip_pause = frozenset(slips), rates.slip_pause
+    runner = _ScriptRunner(model, handle, subject, np.random.default_rng(seed), slips,
+                           rates.slip_pause if slips else 0.0)
     for step in script:
-        now = runner.data.time - runner.frames["t"][0]
         # An adjustment that is due, while the item is worn and its hand free.
-        if (adjusting and now >= adjusting[0] and ADJUST_SITES[task][0] in runner.free_hands(step)
+        if (adjusting and runner.elapsed() >= adjusting[0]
+                and ADJUST_SITES[task][0] in runner.free_hands(step)
                 and runner.reader.read(model, runner.data).on_body):
             way = runner.excursions.plan_adjustment(task)
             if way is not None and runner.adjustment(task, way, rates):
                 adjusting.pop(0)
         # Touches that are due, at this boundary, with a free hand (doffsim.demo.face_touch).
-        while pending and runner.data.time - runner.frames["t"][0] >= pending[0].time:
+        while pending and runner.elapsed() >= pending[0].time:
             touch = pending[0]
             free = sorted(runner.free_hands(step), key=lambda side: side != touch.side)
             planned = next(((side, way) for side in free

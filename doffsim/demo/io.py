@@ -175,8 +175,10 @@ def _demonstration_fields(
     subject = npzio.subject_from_header(h, header)
     stance = Stance(**h.numbers(h.get(header, "stance", dict, "stance"), Stance._fields, "stance"))
     events = [GraspEvent(*e) for e in h.events(header, "grasp_events", GraspEvent._fields)]
-    touches = _face_touches(h, header) if "face_touches" in header else []
-    adjustments = _adjustments(h, header) if "adjustments" in header else []
+    touches = (_excursions(h, header, "face_touches", TouchRecord)
+               if "face_touches" in header else [])
+    adjustments = (_excursions(h, header, "adjustments", AdjustmentRecord)
+                   if "adjustments" in header else [])
     slips = ([SlipRecord(*e) for e in h.events(header, "slips", SlipRecord._fields)]
              if "slips" in header else [])
     technique = h.get(header, "technique", str, "technique") if "technique" in header else ""
@@ -221,31 +223,22 @@ def _demonstration_fields(
     )
 
 
-def _face_touches(h: Header, header: dict[str, Any]) -> list[TouchRecord]:
-    """The ``face_touches`` list of the header (types checked; values by the Demonstration)."""
-    touches = []
-    for i, obj in enumerate(h.get(header, "face_touches", list, "face_touches")):
-        label = f"face_touches[{i}]"
-        if not isinstance(obj, dict):
-            raise InvalidValueError(f"{h.where}: header field {label!r} must be an object")
-        touches.append(TouchRecord(h.number(obj, "start", f"{label}.start"),
-                                   h.number(obj, "end", f"{label}.end"),
-                                   h.get(obj, "region", str, f"{label}.region"),
-                                   h.get(obj, "side", str, f"{label}.side"),
-                                   h.get(obj, "reached", bool, f"{label}.reached")))
-    return touches
+def _excursions(h: Header, header: dict[str, Any], key: str, record_type: type) -> list:
+    """The ``face_touches`` or ``adjustments`` list of the header as ``record_type`` values.
 
-
-def _adjustments(h: Header, header: dict[str, Any]) -> list[AdjustmentRecord]:
-    """The ``adjustments`` list of the header (types checked; values by the Demonstration)."""
+    Each object holds ``start`` and ``end`` (numbers), the target and
+    ``side`` (strings) and ``reached`` (bool), named by ``record_type``'s
+    fields; types are checked here, values by the Demonstration.
+    """
+    start, end, target, side, reached = record_type._fields
     records = []
-    for i, obj in enumerate(h.get(header, "adjustments", list, "adjustments")):
-        label = f"adjustments[{i}]"
+    for i, obj in enumerate(h.get(header, key, list, key)):
+        label = f"{key}[{i}]"
         if not isinstance(obj, dict):
             raise InvalidValueError(f"{h.where}: header field {label!r} must be an object")
-        records.append(AdjustmentRecord(h.number(obj, "start", f"{label}.start"),
-                                        h.number(obj, "end", f"{label}.end"),
-                                        h.get(obj, "site", str, f"{label}.site"),
-                                        h.get(obj, "side", str, f"{label}.side"),
-                                        h.get(obj, "reached", bool, f"{label}.reached")))
+        records.append(record_type(h.number(obj, start, f"{label}.{start}"),
+                                   h.number(obj, end, f"{label}.{end}"),
+                                   h.get(obj, target, str, f"{label}.{target}"),
+                                   h.get(obj, side, str, f"{label}.{side}"),
+                                   h.get(obj, reached, bool, f"{label}.{reached}")))
     return records

@@ -15,7 +15,7 @@ rely on them.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -358,8 +358,10 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
         raise InvalidValueError(f"technique must be a string; got {demo.technique!r}")
     if demo.technique:
         check_technique(demo.task, demo.technique)
-    touches = _face_touches(demo.face_touches, times)
-    adjustments = _adjustments(demo.adjustments, times, demo.task)
+    touches = _excursions("face_touches", demo.face_touches, times, TouchRecord, "region",
+                          FACE_REGIONS)
+    adjustments = _excursions("adjustments", demo.adjustments, times, AdjustmentRecord,
+                              f"site of the {demo.task}", tuple(ITEM_GRASP_SITES[demo.task]))
     slips = _slips(demo.slips, times, demo.task)
     return {
         "slips": slips,
@@ -376,61 +378,42 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
     }
 
 
-def _face_touches(touches: object, times: np.ndarray) -> tuple[TouchRecord, ...]:
-    """``touches`` as TouchRecords in time order within the span, or raises naming the problem."""
-    if isinstance(touches, (str, bytes)) or not isinstance(touches, (tuple, list)):
-        raise InvalidValueError(f"face_touches must be a sequence of TouchRecord; got "
-                                f"{type(touches).__name__}")
-    out = []
-    for k, touch in enumerate(touches):
-        if not isinstance(touch, TouchRecord) and not (
-                isinstance(touch, (tuple, list)) and len(touch) == len(TouchRecord._fields)):
-            raise InvalidValueError(f"face_touches[{k}] must be a TouchRecord; got {touch!r}")
-        start, end, region, side, reached = touch
-        if not isinstance(reached, (bool, np.bool_)):
-            raise InvalidValueError(f"face_touches[{k}].reached must be true or false; "
-                                    f"got {reached!r}")
-        start = real_scalar(f"face_touches[{k}].start", start, "a time [s]")
-        end = real_scalar(f"face_touches[{k}].end", end, "a time [s]")
-        if not times[0] <= start <= end <= times[-1]:
-            raise InvalidValueError(f"face_touches[{k}] runs from {start} to {end} s, not within "
-                                    f"the demonstration's [{times[0]}, {times[-1]}] s")
-        if region not in FACE_REGIONS:
-            raise unknown_name(f"face_touches[{k}] region", region, FACE_REGIONS)
-        if side not in SIDES:
-            raise unknown_name(f"face_touches[{k}] hand", side, SIDES)
-        if out and start < out[-1].end:
-            raise InvalidValueError(f"face_touches[{k}] starts before the one before it ends")
-        out.append(TouchRecord(start, end, region, side, bool(reached)))
-    return tuple(out)
+def _excursions(field_name: str, records: object, times: np.ndarray, record_type: type,
+                target: str, choices: Sequence[str]) -> tuple:
+    """``records`` as ``record_type`` (start, end, target, side, reached) in time order.
 
+    Face touches (:class:`TouchRecord`, the target a face region) and
+    adjustments (:class:`AdjustmentRecord`, an item's site): each within the
+    span, after the one before, its target among ``choices``.
 
-def _adjustments(records: object, times: np.ndarray, task: str
-                 ) -> tuple[AdjustmentRecord, ...]:
-    """``records`` as AdjustmentRecords in time order within the span, or raises naming it."""
+    Raises:
+        InvalidValueError: Naming ``field_name``, the record and the problem.
+        UnknownNameError: For an unknown target or hand.
+    """
+    kind = record_type.__name__
     if isinstance(records, (str, bytes)) or not isinstance(records, (tuple, list)):
-        raise InvalidValueError(f"adjustments must be a sequence of AdjustmentRecord; got "
+        raise InvalidValueError(f"{field_name} must be a sequence of {kind}; got "
                                 f"{type(records).__name__}")
     out = []
     for k, record in enumerate(records):
-        if not isinstance(record, (tuple, list)) or len(record) != len(AdjustmentRecord._fields):
-            raise InvalidValueError(f"adjustments[{k}] must be an AdjustmentRecord; got "
-                                    f"{record!r}")
-        start, end, site, side, reached = record
-        start = real_scalar(f"adjustments[{k}].start", start, "a time [s]")
-        end = real_scalar(f"adjustments[{k}].end", end, "a time [s]")
-        if not times[0] <= start <= end <= times[-1]:
-            raise InvalidValueError(f"adjustments[{k}] runs from {start} to {end} s, not within "
-                                    f"the demonstration's [{times[0]}, {times[-1]}] s")
-        if site not in ITEM_GRASP_SITES[task]:
-            raise unknown_name(f"adjustments[{k}] site of the {task}", site,
-                               ITEM_GRASP_SITES[task])
-        if side not in SIDES:
-            raise unknown_name(f"adjustments[{k}] hand", side, SIDES)
+        if not isinstance(record, (tuple, list)) or len(record) != len(record_type._fields):
+            raise InvalidValueError(f"{field_name}[{k}] must be a {kind}; got {record!r}")
+        start, end, aim, side, reached = record
         if not isinstance(reached, (bool, np.bool_)):
-            raise InvalidValueError(f"adjustments[{k}].reached must be true or false; "
+            raise InvalidValueError(f"{field_name}[{k}].reached must be true or false; "
                                     f"got {reached!r}")
-        out.append(AdjustmentRecord(start, end, site, side, bool(reached)))
+        start = real_scalar(f"{field_name}[{k}].start", start, "a time [s]")
+        end = real_scalar(f"{field_name}[{k}].end", end, "a time [s]")
+        if not times[0] <= start <= end <= times[-1]:
+            raise InvalidValueError(f"{field_name}[{k}] runs from {start} to {end} s, not "
+                                    f"within the demonstration's [{times[0]}, {times[-1]}] s")
+        if aim not in choices:
+            raise unknown_name(f"{field_name}[{k}] {target}", aim, choices)
+        if side not in SIDES:
+            raise unknown_name(f"{field_name}[{k}] hand", side, SIDES)
+        if out and start < out[-1].end:
+            raise InvalidValueError(f"{field_name}[{k}] starts before the one before it ends")
+        out.append(record_type(start, end, aim, side, bool(reached)))
     return tuple(out)
 
 

@@ -114,8 +114,14 @@ class StudyConfig:
         object.__setattr__(self, "techniques", pairs)
 
     def subject(self, index: int) -> Subject:
-        """The study's subject ``index`` (0-based), with its behaviour under the switches."""
-        subject = simulated_subjects(self.subjects, self.seed)[index]
+        """The study's subject ``index`` (0-based), with its behaviour under the switches.
+
+        Raises:
+            InvalidValueError: For an index outside the study's population.
+        """
+        index = check_count("index", index, 0, self.subjects - 1, "a subject of the study: ")
+        # Subject k of any population of more than k (the prefix property).
+        subject = simulated_subjects(index + 1, self.seed)[index]
         behaviour = behaviour_for_study(subject.behaviour, self.behaviour, dict(self.techniques))
         return dataclasses.replace(subject, behaviour=behaviour)
 

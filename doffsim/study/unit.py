@@ -13,7 +13,9 @@ the same span (:mod:`doffsim.study.scope`).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
+from typing import NamedTuple
 
 from doffsim.context import RunContext
 from doffsim.demo.generate import generate_demonstration
@@ -27,18 +29,38 @@ from doffsim.study.rows import StudyRow, choose_assisted
 from doffsim.study.scope import score_demonstration, score_procedure
 
 
-def replayed_touches(demo: Demonstration, steps: PersonSteps | None) -> int | None:
-    """The demonstration's face touches an assisted trial replays in the person's own steps.
+class EventCounts(NamedTuple):
+    """A trial's behaviour events (``doffsim.demo.behaviour``) as ``scores.csv`` counts them.
+
+    Attributes:
+        face_touches: Face touches that reached the face.
+        adjustments: Adjustments made.
+        slips: Grips that slipped and were taken again.
+    """
+
+    face_touches: int
+    adjustments: int
+    slips: int
+
+
+def demonstration_events(demo: Demonstration, until: float = math.inf) -> EventCounts:
+    """The demonstration's events that ended by ``until`` [s, its clock] (default all)."""
+    return EventCounts(sum(t.reached and t.end <= until for t in demo.face_touches),
+                       sum(a.reached and a.end <= until for a in demo.adjustments),
+                       sum(sl.time <= until for sl in demo.slips))
+
+
+def replayed_events(demo: Demonstration, steps: PersonSteps | None) -> EventCounts | None:
+    """The demonstration's events an assisted trial replays in the person's own steps.
 
     The own steps (the coverall's unzipping) are the demonstration's frames
-    replayed as servo targets, touches included; the rest of an assisted
+    replayed as servo targets, its events included; the rest of an assisted
     trial simulates none yet, so a trial without own steps has None (not
     simulated), not 0.
     """
     if steps is None:
         return None
-    end = float(demo.times[steps.demo_frames - 1])
-    return sum(t.reached and t.end <= end for t in demo.face_touches)
+    return demonstration_events(demo, float(demo.times[steps.demo_frames - 1]))
 
 
 def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None,
@@ -65,9 +87,7 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
     rows = [StudyRow.scored(task, name, "unassisted", "",
                             score_demonstration(demo, config.eps_d, config.eps_e, context),
                             feasible=True, stance=demo.stance, technique=technique,
-                            face_touches=sum(t.reached for t in demo.face_touches),
-                            adjustments=sum(a.reached for a in demo.adjustments),
-                            slips=len(demo.slips))]
+                            **demonstration_events(demo)._asdict())]
     variants = tuple(v for v in ("transfer", "support")
                      if not (v == "support" and task in NO_SUPPORT))
     settings = PlannerSettings(variants=variants, population=config.population,
@@ -75,13 +95,9 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
                                style_noise=True, eps_d=config.eps_d, eps_e=config.eps_e,
                                grid=config.grid())
     processed = process_demonstration(demo, context=context)
-    steps = processed[0].person_steps if processed else None
-    replayed = replayed_touches(demo, steps)
-    replayed_adjustments = (None if steps is None else sum(
-        a.reached and a.end <= float(demo.times[steps.demo_frames - 1])
-        for a in demo.adjustments))
-    replayed_slips = (None if steps is None else sum(
-        sl.time <= float(demo.times[steps.demo_frames - 1]) for sl in demo.slips))
+    replayed = replayed_events(demo, processed[0].person_steps if processed else None)
+    replayed_counts = dict.fromkeys(EventCounts._fields) if replayed is None else (
+        replayed._asdict())
     best: dict[str, tuple] = {}
     notes: dict[str, str] = {}
     if not processed:
@@ -114,9 +130,7 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
             rows.append(StudyRow.scored(
                 task, name, condition, variant, trial, plan.scores, feasible=plan.feasible,
                 robot_penetration=execution.robot_penetration, stance=plan.stance,
-                technique=technique, face_touches=replayed,
-                adjustments=replayed_adjustments, slips=replayed_slips,
-                note=notes.get(variant, "")))
+                technique=technique, **replayed_counts, note=notes.get(variant, "")))
     chosen = choose_assisted(rows[1:])
     if chosen is not None:
         rows.append(chosen.as_assisted())
