@@ -62,8 +62,8 @@ CLI_CASES = [
      "exist. Available: cdc, front_grab"),
     (["experiment", "--behaviour", "sloppy"], "behaviour 'sloppy' does not exist. Available: "
      "clean, observed"),
-    (["experiment", "--technique", "hood=crown"], "hood technique 'crown' does not exist. "
-     "Available: fringe"),
+    (["experiment", "--technique", "hood=cape"], "hood technique 'cape' does not exist. "
+     "Available: crown, fringe"),
     (["experiment", "--technique", "goggles"], "ITEM=NAME"),
     (["demo", "goggles", "--out", "/dev/full"], "'/dev/full' is a character device"),
     (["demo", "goggles", "--out", "/dev/null"], "'/dev/null' is a character device"),

@@ -203,8 +203,8 @@ def _hand_face_gap(demo, touch) -> float:
 def test_a_face_touch_brings_the_hand_to_the_face_and_changes_nothing_before_it(region):
     subject = subject_from_name("p50-male")
     touch = FaceTouch(0.5, region, "left")
-    clean = run_script("apron", subject, script_for("apron"))
-    demo = run_script("apron", subject, script_for("apron"), touches=(touch,))
+    clean = run_script("apron", subject, script_for("apron", "waist"))
+    demo = run_script("apron", subject, script_for("apron", "waist"), touches=(touch,))
     *cut_short, done = demo.face_touches
     assert done.reached and not any(t.reached for t in cut_short)
     assert done.region == region and demo.face_touches[0].start >= touch.time
@@ -222,15 +222,15 @@ def test_a_face_touch_brings_the_hand_to_the_face_and_changes_nothing_before_it(
 def test_a_touch_waits_for_a_free_hand_and_one_due_after_the_end_never_happens():
     """Both hands hold the hood's fringe from the grasp to the left hand's release."""
     subject = subject_from_name("p50-male")
-    clean = run_script("hood", subject, script_for("hood"))
+    clean = run_script("hood", subject, script_for("hood", "fringe"))
     grasps = [e.time for e in clean.grasp_events if e.action == "grasp"]
     first_release = min(e.time for e in clean.grasp_events if e.action == "release")
     due = 0.5 * (max(grasps) + first_release)
-    demo = run_script("hood", subject, script_for("hood"),
+    demo = run_script("hood", subject, script_for("hood", "fringe"),
                       touches=(FaceTouch(due, "mouth", "right"),))
     assert [t.reached for t in demo.face_touches][-1]
     assert demo.face_touches[0].start >= first_release - 1e-9
-    late = run_script("hood", subject, script_for("hood"),
+    late = run_script("hood", subject, script_for("hood", "fringe"),
                       touches=(FaceTouch(10 * clean.duration, "mouth", "right"),))
     assert late.face_touches == ()
     np.testing.assert_array_equal(late.human_qpos, clean.human_qpos)
@@ -261,8 +261,8 @@ def test_demonstration_files_keep_technique_touches_and_the_subjects_behaviour(t
 def test_an_unknown_technique_names_the_valid_ones():
     with pytest.raises(UnknownNameError, match="cdc, front_grab"):
         generate_demonstration("goggles", subject_from_name("p50-male"), technique="backflip")
-    with pytest.raises(UnknownNameError, match="waist"):
-        script_for("apron", "cdc")
+    with pytest.raises(UnknownNameError, match="cdc, waist"):
+        script_for("apron", "over_head")
 
 
 def test_the_recording_marks_each_face_touch(tmp_path):
@@ -330,14 +330,15 @@ def test_adjustments_are_drawn_with_the_files_probability(rates):
     assert all(not draw_item_behaviour(seed, "hood", rates).adjustments for seed in range(50))
 
 
-@pytest.mark.parametrize(("task", "slip"), [("goggles", 0), ("hood", 1)])
-def test_a_slip_loses_the_grip_and_takes_it_again_in_one_phase(task, slip):
+@pytest.mark.parametrize(("task", "technique", "slip"),
+                         [("goggles", "cdc", 0), ("hood", "fringe", 1), ("hood", "crown", 1)])
+def test_a_slip_loses_the_grip_and_takes_it_again_in_one_phase(task, technique, slip):
     """The part slips out as the pull begins and is taken again: one phase for the planners."""
     from doffsim.segment import MIN_DURATION, segment_demonstration
 
     subject = subject_from_name("p50-male")
-    clean = run_script(task, subject, script_for(task))
-    demo = run_script(task, subject, script_for(task), slips=(slip,))
+    clean = run_script(task, subject, script_for(task, technique))
+    demo = run_script(task, subject, script_for(task, technique), slips=(slip,))
     (slipped,) = demo.slips
     grasps = [e for e in clean.grasp_events if e.action == "grasp"]
     assert slipped.site == grasps[slip].site and slipped.side == grasps[slip].grasper[6:]

@@ -60,16 +60,22 @@ def test_recorded_arrays_are_consistent(demo):
         assert channel.shape == (n,)
 
 
-def test_both_hands_lift_it_by_the_fringe(demo):
-    """The robot's two grippers take the fringe: the demo has a phase with both hands there."""
+def test_both_hands_lift_the_hood_by_the_fringe_or_the_crown(demo):
+    """The hood comes off in one phase with both hands on the technique's sites.
+
+    ``fringe``: both hands on the fringe (the robot's two grippers take it
+    there); ``crown``: both hands pinch the dome behind the vertex.
+    """
     if demo.task != "hood":
-        pytest.skip("the hood's fringe only")
+        pytest.skip("the hood only")
+    part, sites = {"fringe": ("cape", {"fringe_left", "fringe_right"}),
+                   "crown": ("hood", {"crown_left", "crown_right"})}[demo.technique]
     phases = [
         s
         for s in segment_demonstration(demo)
-        if s.part == "cape"
+        if s.part == part
         and set(s.graspers) == {"human/left", "human/right"}
-        and set(s.sites) == {"fringe_left", "fringe_right"}
+        and set(s.sites) == sites
     ]
     assert len(phases) == 1
     on_body = demo.ppe_state["on_body"][phases[0].start_index : phases[0].end_index + 1]

@@ -249,3 +249,18 @@ def test_an_apron_held_away_on_its_ties_is_still_worn(worn):
         data.eq_active[eq] = 0
     state = reader.read(model, data)
     assert not state.tied_to and state.off_body
+
+
+def test_the_panels_let_the_arms_through_and_stop_the_hands(worn):
+    """A film gives way around an arm (ARM_BODIES); the hands still touch it."""
+    from doffsim.ppe.apron import ARM_BODIES, BIB
+
+    model, _ = worn
+    panels = {model.body(f"ppe/{b}").id for b in (BIB, MIDDLE, SKIRT)}
+    excluded = {frozenset((int(model.exclude_signature[k]) >> 16,
+                           int(model.exclude_signature[k]) & 0xFFFF))
+                for k in range(model.nexclude)}
+    arms = {model.body(f"human/{b}").id for b in ARM_BODIES}
+    assert {frozenset((p, a)) for p in panels for a in arms} <= excluded
+    hands = {model.body(f"human/{s}_hand").id for s in ("left", "right")}
+    assert not any(frozenset((p, h)) in excluded for p in panels for h in hands)

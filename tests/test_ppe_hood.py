@@ -206,8 +206,8 @@ def test_builds_a_hood_fitted_to_the_subject(worn):
     item = handle.ppe_item
     assert model.body(item.bodies[0]).name == "ppe/hood"
     assert {model.body(b).name for b in item.bodies} == {"ppe/hood", f"ppe/{CAPE}"}
-    assert set(item.grasp_sites) == {"crown", "fringe_left", "fringe_right", "hem_left",
-                                     "hem_right"}
+    assert set(item.grasp_sites) == {"crown", "crown_left", "crown_right", "fringe_left",
+                                     "fringe_right", "hem_left", "hem_right"}
     assert set(item.joints) == {SLACK, BALL} and not item.ties
     # 40-80 g (the typical range).
     mass = sum(model.body_mass[b] for b in item.bodies)
@@ -223,6 +223,14 @@ def test_builds_a_hood_fitted_to_the_subject(worn):
     assert abs(crown[2] - vertex[2]) < 0.03
     for site in ("fringe_left", "fringe_right"):
         assert data.site_xpos[item.grasp_sites[site]][2] < data.xpos[head][2] - 0.08
+    # The crown pinches: mirror images behind the vertex, left on the left,
+    # above the ears, CROWN_STANDOFF off the dome (1 mm).
+    R = data.xmat[head].reshape(3, 3)
+    left, right = (R.T @ (data.site_xpos[item.grasp_sites[s]] - data.xpos[head])
+                   for s in ("crown_left", "crown_right"))
+    np.testing.assert_allclose(left * [1, -1, 1], right, atol=1e-3)
+    assert left[1] > 0.03 and left[0] < (R.T @ (vertex - data.xpos[head]))[0]
+    assert left[2] > (R.T @ (vertex - data.xpos[head]))[2] - 0.08
 
 
 def test_worn_at_rest_and_standing(worn):

@@ -6,12 +6,12 @@ demonstration (``doffsim.demo.scripts``). The names follow issue 21 and
 deviations are named for what the hands do (``front_grab``: the item taken
 at its front and pulled over the face).
 
-Not every item's guideline technique is scripted yet: the rigid apron cannot
-be pinched at its neck loop, the rigid hood cannot be pulled off by its
-crown, the rigid coverall cannot be peeled (``doffsim.demo.scripts``' module
-docstrings measure why). Those items' only technique is today's script,
-named for what it does (``waist``, ``fringe``, ``over_head``), and it is
-what a ``clean`` subject uses (:data:`CLEAN_TECHNIQUES`).
+The hood's guideline technique is ``crown`` (the thesis' unassisted grip).
+The rigid coverall cannot be peeled (``doffsim.demo.scripts.coverall``
+measures why): its only technique is today's script, named for what it
+does (``over_head``). The apron's ``over_head`` (the neck loop lifted over
+the head) is not scripted. A ``clean`` subject uses the first technique of
+each item (:data:`CLEAN_TECHNIQUES`).
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ from doffsim.validation import FrozenMap
 TECHNIQUES: Mapping[str, tuple[str, ...]] = FrozenMap({
     "goggles": ("cdc", "front_grab"),
     "faceshield": ("cdc", "front_grab"),
-    "apron": ("waist",),
-    "hood": ("fringe",),
+    "apron": ("cdc", "waist"),
+    "hood": ("crown", "fringe"),
     "coverall": ("over_head",),
 })
 #: The technique of a flawless subject (``--behaviour clean``): the guideline

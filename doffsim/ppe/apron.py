@@ -75,6 +75,16 @@ NECK_LOOP, WAIST_TIE = "neck_loop", "waist_tie"
 NECK_SITES = ("neck_left", "neck_right")
 WAIST_SITES = ("waist_left", "waist_right")
 
+#: The person's arms (upper arms and forearms) do not collide with the
+#: panels: a 20 um polyethylene film gives way around an arm laid on it or
+#: brushing its edge, which a rigid panel cannot. With them colliding, a
+#: forearm laid on the bib as the hands reach the neck loop (the CDC's pinch,
+#: elbow near its 150 deg limit) pressed it with 30-80 N and broke both ties
+#: before any grasp, and hands rising from the hips hooked the skirt's edges
+#: (measured, p50 male). The hands still collide: they grasp and push.
+ARM_BODIES = tuple(f"{side}_{part}" for side in ("left", "right")
+                   for part in ("upper_arm", "forearm"))
+
 SHEET_RGBA = (0.88, 0.93, 0.98, 0.92)
 TIE_RGBA = (0.75, 0.85, 0.95, 1.0)
 
@@ -738,8 +748,11 @@ def build_apron(anthropometry: Anthropometry, surface: HumanSurface | None = Non
                 WAIST_TIE_THRESHOLD,
             ),
         ),
+        excludes=tuple((panel, f"human/{arm}") for panel in (BIB, MIDDLE, SKIRT)
+                       for arm in ARM_BODIES),
         notes=(
             "rigid panels: width bounded by the hanging arms (real aprons wrap under them)",
+            "the panels pass through the upper arms and forearms (a film gives way around them)",
             "tie thresholds are estimates (UNVERIFIED)",
         ),
     )

@@ -66,7 +66,8 @@ from doffsim.validation import FrozenMap
 NAME = "hood"
 CAPE = "cape"
 BALL = "cape_ball"
-SITES = FrozenMap({"crown": "hand", "fringe_left": "gripper", "fringe_right": "gripper",
+SITES = FrozenMap({"crown": "hand", "crown_left": "hand", "crown_right": "hand",
+                   "fringe_left": "gripper", "fringe_right": "gripper",
                    "hem_left": "hand", "hem_right": "hand"})
 #: Light blue of SMS polypropylene surgical hoods; pads are collision only.
 FABRIC_RGBA = (0.50, 0.68, 0.86, 1.0)
@@ -150,6 +151,16 @@ DOME_PADS = (
 HEM_RADIUS = 0.0035
 #: Crown site: polar angle behind the top of the dome.
 CROWN_ANGLE = math.radians(25.0)
+#: The two hands' crown grips (``crown_left``, ``crown_right``: the CDC's
+#: "both hands at the top or back of the crown"): polar angle from the top
+#: and azimuth from the front, mirrored (doffsim choice: just behind the
+#: ears' line, where a hand reaches over the head from its own side; at
+#: 125 deg, 7 cm apart, the hands got in each other's way and 2 right hands
+#: in 20 subjects stopped 5 cm short; 100 deg reached on all the subjects tried).
+CROWN_GRIP = (math.radians(35.0), math.radians(100.0))
+#: The pinch holds a fold of fabric lifted off the dome: the grip point
+#: stands this far outside the shell [m] (estimate: a finger's thickness).
+CROWN_STANDOFF = 0.025
 #: Cape pads: on the shoulder girdle at this fraction of the hem's half
 #: breadth, in front of and behind its crest where the surface slopes by
 #: PAD_SLOPE, so that they also hold the cape from sliding forward or back.
@@ -622,17 +633,32 @@ def _add_dome(spec, classes, surface: HumanSurface, fit: _Fit, mass: float,
 
 
 def _add_crown(dome, scale: np.ndarray) -> None:
-    """The crown grasp site: on the dome's outside, CROWN_ANGLE behind the top."""
+    """The crown grasp sites on the dome's outside.
+
+    ``crown`` is CROWN_ANGLE behind the top; ``crown_left``/``crown_right``
+    at CROWN_GRIP on either side, CROWN_STANDOFF off the shell.
+    """
     a, b, h = (np.array([DOME_A, DOME_B, DOME_B]) + SHELL_THICKNESS) * scale
-    point = np.array([-a * math.sin(CROWN_ANGLE), 0.0, h * math.cos(CROWN_ANGLE)])
-    inward = -point / np.array([a, b, h]) ** 2  # the ellipsoid's normal, inward
-    dome.add_site(
-        name="crown",
-        pos=point.tolist(),
-        size=[0.006, 0, 0],
-        xyaxes=_site_frame(inward, np.array([1.0, 0.0, 0.0])),
-        group=4,
-    )
+    polar, azimuth = CROWN_GRIP
+    grips = {
+        "crown": (CROWN_ANGLE, math.pi),
+        "crown_left": (polar, azimuth),
+        "crown_right": (polar, -azimuth),
+    }
+    for name, (polar, azimuth) in grips.items():
+        direction = np.array([math.sin(polar) * math.cos(azimuth),
+                              math.sin(polar) * math.sin(azimuth), math.cos(polar)])
+        point = direction * np.array([a, b, h])
+        inward = -point / np.array([a, b, h]) ** 2  # the ellipsoid's normal, inward
+        if name != "crown":  # a pinch holds the fabric lifted off the dome
+            point = point - CROWN_STANDOFF * inward / np.linalg.norm(inward)
+        dome.add_site(
+            name=name,
+            pos=point.tolist(),
+            size=[0.006, 0, 0],
+            xyaxes=_site_frame(inward, np.array([1.0, 0.0, 0.0])),
+            group=4,
+        )
 
 
 def _outward(points: np.ndarray, distance: float) -> np.ndarray:

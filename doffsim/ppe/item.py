@@ -74,6 +74,9 @@ class PpeDesign:
         ties: Releasable constraints.
         strap_joint: The elastic strap's slide joint, if the item has one.
         mounts: Item bodies carried by human bodies (the root floats free).
+        excludes: Item body (unprefixed) and human body (``"human/<body>"``)
+            pairs that never collide: a thin sheet that gives way around a
+            limb where a rigid part cannot.
         notes: Free-text remarks (sources, simplifications) for the record.
     """
 
@@ -86,6 +89,7 @@ class PpeDesign:
     ties: tuple[Tie, ...] = ()
     strap_joint: str | None = None
     mounts: tuple[Mount, ...] = ()
+    excludes: tuple[tuple[str, str], ...] = ()
     notes: tuple[str, ...] = field(default=())
 
 

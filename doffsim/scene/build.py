@@ -189,6 +189,9 @@ def _compose(
                 data=[*tie.anchor, *([0.0] * (mujoco.mjNEQDATA - 3))],
                 solref=[0.004, 1.0],
             )
+        for item_body, other_body in design.excludes:
+            exclude = spec.add_exclude()
+            exclude.bodyname1, exclude.bodyname2 = PPE_PREFIX + item_body, other_body
         add_grasp_welds(spec, site_bodies, tools)
     return spec, design
 

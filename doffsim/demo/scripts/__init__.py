@@ -10,7 +10,7 @@ those of :data:`doffsim.demo.techniques.TECHNIQUES`.
 
 from __future__ import annotations
 
-from doffsim.demo.scripts.apron import apron
+from doffsim.demo.scripts.apron import apron, apron_cdc
 from doffsim.demo.scripts.coverall import coverall
 from doffsim.demo.scripts.eyewear import (
     faceshield,
@@ -18,7 +18,7 @@ from doffsim.demo.scripts.eyewear import (
     goggles,
     goggles_front_grab,
 )
-from doffsim.demo.scripts.hood import hood
+from doffsim.demo.scripts.hood import hood, hood_crown
 from doffsim.demo.steps import Step
 from doffsim.demo.techniques import CLEAN_TECHNIQUES, TECHNIQUES, check_technique
 from doffsim.errors import unknown_name
@@ -28,8 +28,8 @@ from doffsim.validation import FrozenMap
 TECHNIQUE_SCRIPTS = FrozenMap({
     "goggles": FrozenMap({"cdc": goggles, "front_grab": goggles_front_grab}),
     "faceshield": FrozenMap({"cdc": faceshield, "front_grab": faceshield_front_grab}),
-    "apron": FrozenMap({"waist": apron}),
-    "hood": FrozenMap({"fringe": hood}),
+    "apron": FrozenMap({"cdc": apron_cdc, "waist": apron}),
+    "hood": FrozenMap({"crown": hood_crown, "fringe": hood}),
     "coverall": FrozenMap({"over_head": coverall}),
 })
 #: Item -> its clean technique's script (``CLEAN_TECHNIQUES``).

@@ -1,4 +1,4 @@
-"""The apron's unassisted script: taken at the waist, pulled forward until both ties give."""
+"""The apron's unassisted scripts: the neck loop pinched and broken (CDC), or taken at the waist."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from doffsim.demo.scripts.common import (
     turn_back_and_rest,
 )
 from doffsim.demo.steps import Grasp, Move, Release, Step, Wait, at_site
+from doffsim.ppe.apron import NECK_SITES
 
 #: Apron (doffsim choices, in the ranges of DOFFING_PROTOCOLS.md): the trunk
 #: leans forward 25 deg (20-30 deg) so that the apron hangs away; the hands
@@ -34,14 +35,12 @@ APRON_TIP = (0.2, 0.0)
 def apron() -> tuple[Step, ...]:
     """Apron: taken at the sides of the waist, pulled forward until both ties give, binned.
 
-    CDC/WHO pinch the neck loop near the shoulders first; doffsim's human
-    cannot (a deviation forced by the model, not a protocol choice): its hand
-    grasp site comes no closer than ~2 cm to the bib's ``neck_left`` and
-    ``neck_right`` sites, 13 cm from the shoulder joint, with the elbow at
-    its 150 deg limit, and in that pose the forearm lies on the rigid bib and
-    presses it with 10-70 N, which breaks the ties before any grasp. So the
-    hands take the apron at the waist ties' level and one forward pull breaks
-    the waist tie and then the neck loop:
+    A deviation from the CDC's neck-loop pinch (:func:`apron_cdc`): the
+    hands take the apron at the waist ties' level and one forward pull
+    breaks the waist tie and then the neck loop. (It was the only script
+    while the rigid panels collided with the arms: a forearm laid on the bib
+    as the hands reached the neck loop pressed it with 30-80 N and broke the
+    ties before any grasp; ``doffsim.ppe.apron.ARM_BODIES``.)
 
     1. Lean forward (the apron hangs away). 2. Both hands take the apron's
     sides at the waist (``waist_left``, ``waist_right``), approached from
@@ -81,6 +80,86 @@ def apron() -> tuple[Step, ...]:
             "pull it forward, away from the body: the ties give",
         ),
         Move(held(sites, (0.08, 0.0, -0.15), "torso"), {}, 0.8, "pull forward and down"),
+        Move(
+            held(sites, (0.10, 0.0, 0.20), "stance"),
+            {"lumbar_flexion": deg(10)},
+            0.8,
+            "hold it forward, away from the body",
+        ),
+        Move({}, {"root_yaw": TOWARD_BIN, "lumbar_flexion": deg(15)}, 1.2, "turn to the bin"),
+        Move(held(sites, toward_bin(*APRON_OVER_BIN), "stance"), {}, 1.5, "hold it over the bin"),
+        Move(
+            held(sites, (0.0, 0.0, -APRON_INTO_BIN), "stance"),
+            {"lumbar_flexion": deg(25)},
+            1.0,
+            "lower it into the bin",
+        ),
+        Move(held(sites, toward_bin(*APRON_TIP), "stance"), {}, 0.6, "tip it away"),
+        Release("left"),
+        Release("right"),
+        Move(
+            {}, {**ARMS_FORWARD, **STEP_BACK}, 0.6, "hands out of its way, step back from the bin"
+        ),
+        Wait(0.3, "let it fall"),
+        *turn_back_and_rest(),
+    )
+
+
+#: CDC technique: the arms first go out to the sides (clear of the skirt's
+#: edges, which hands rising from the hips hooked), then the hands pinch the
+#: neck loop where it leaves the bib's top corners (``neck_left``,
+#: ``neck_right``), approached from 8 cm in front, elbows bent near their
+#: limit (an IK seed and rest posture [deg]).
+APRON_ARMS_OUT = arm_posture(shoulder_abduction=35, elbow_flexion=30)
+APRON_NECK_REACH = arm_posture(shoulder_flexion=60, shoulder_abduction=10, elbow_flexion=140)
+APRON_NECK_APPROACH = 0.08
+#: The sharp pull that tears the neck loop, forward and a little down, then
+#: down (the bib folds at the chest as the waist tie gives), then forward,
+#: away from the body [m, torso axes].
+APRON_TEAR = (0.20, 0.0, -0.05)
+APRON_ROLL_DOWN = (0.10, 0.0, -0.25)
+APRON_AWAY = (0.15, 0.0, -0.10)
+
+
+def apron_cdc() -> tuple[Step, ...]:
+    """Apron, the CDC's way: both hands pinch the neck loop near the shoulders and tear it.
+
+    The model change it took: the panels do not collide with the person's
+    upper arms and forearms (``doffsim.ppe.apron.ARM_BODIES``: a film gives
+    way around an arm).
+
+    1. Lean forward (the apron hangs away). 2. Arms out to the sides, then
+    both hands pinch the neck loop at the bib's top corners. 3. A sharp pull
+    forward tears the neck loop; pulled on down, the bib folds forward and
+    the waist tie gives. 4. Held away from the body (rigid panels fold about
+    their hinges; they cannot be rolled). 5. Turn to the bin, hold it over
+    it, lower it in and tip it away from the body, let go. 6. Arms out of
+    its way and a step back; turn back, arms down.
+    """
+    sites = {"left": NECK_SITES[0], "right": NECK_SITES[1]}
+    return (
+        Move({}, {"lumbar_flexion": APRON_LEAN}, 1.0, "lean forward"),
+        Move({}, APRON_ARMS_OUT, 0.6, "arms out to the sides, clear of the apron"),
+        Move(
+            both_hands(lambda side: at_site(sites[side], (0.0, 0.0, -APRON_NECK_APPROACH),
+                                            face=False)),
+            APRON_NECK_REACH,
+            0.8,
+            "hands to the neck loop",
+            seed=APRON_NECK_REACH,
+        ),
+        Move(
+            both_hands(lambda side: at_site(sites[side], (0.0, 0.0, -0.01), face=False)),
+            APRON_NECK_REACH,
+            0.5,
+            "pinch the neck loop",
+            seed=APRON_NECK_REACH,
+        ),
+        Grasp("left", sites["left"], pinch=True),
+        Grasp("right", sites["right"], pinch=True),
+        Move(held(sites, APRON_TEAR, "torso"), {}, 0.6, "a sharp pull forward: the loop tears"),
+        Move(held(sites, APRON_ROLL_DOWN, "torso"), {}, 0.8, "on down: the waist tie gives"),
+        Move(held(sites, APRON_AWAY, "torso"), {}, 0.8, "forward, away from the body"),
         Move(
             held(sites, (0.10, 0.0, 0.20), "stance"),
             {"lumbar_flexion": deg(10)},

@@ -1,4 +1,4 @@
-"""The hood's unassisted script: lifted with both hands by the fringe, straight up off the head."""
+"""The hood's unassisted scripts: by the crown (the CDC's grip), or by the fringe straight up."""
 
 from __future__ import annotations
 
@@ -127,6 +127,99 @@ def hood() -> tuple[Step, ...]:
             "turn to the bin, hold it over it",
         ),
         Move({"right": in_stance(drop)}, {"lumbar_flexion": deg(20)}, 0.8, "lower it over the bin"),
+        Release("right"),
+        Wait(0.4, "let it fall"),
+        *turn_back_and_rest(),
+    )
+
+
+#: Crown technique (CDC N95-option surgical hood, DOFFING_PROTOCOLS.md): both
+#: hands pinch the dome at ``crown_left``/``crown_right`` (behind the vertex,
+#: one each side), approached from 8 cm off the surface and taken 1 cm off
+#: it, with the arms raised over the head (an IK seed and rest posture [deg]).
+CROWN_SITES = {"left": "crown_left", "right": "crown_right"}
+CROWN_REACH = arm_posture(shoulder_flexion=150, shoulder_abduction=30, shoulder_rotation=-30,
+                          elbow_flexion=110)
+#: The head tilts forward 30 deg (the CDC's "tilt the head forward"; within
+#: the 45 deg cervical flexion of joint_ranges.csv), so the pull along the
+#: head's axis goes up and forward (doffsim choice). A trunk lean as well put
+#: the crown out of a p5 female's reach (the hand stopped 5 cm short of it).
+CROWN_HEAD_TILT = deg(30)
+#: Then forward and down, away from the face [m, stance axes], and the right
+#: hand carries it out to the right [m, stance axes].
+CROWN_AWAY = (0.15, 0.0, -0.10)
+CROWN_OUT = (0.15, -0.20, -0.10)
+#: The hood hangs below the pinching hand from its crown, its hem 0.3-0.4 m
+#: below the hand: the hand is carried over the bin's centre and lowered to
+#: this height [m, stance z] and holds still while the hood stops swinging
+#: [s] (held by one point, it swings) before letting go. The hood's hem is
+#: 0.33-0.39 m across, the bin 0.36 m: a wide hood may come to rest on the rim.
+CROWN_CARRY_HEIGHT = 1.10
+CROWN_DROP_HEIGHT = 0.80
+CROWN_SETTLE = 0.5
+
+
+def hood_crown() -> tuple[Step, ...]:
+    """Hood, the CDC's way: both hands at the back of the crown pull it forward off the head.
+
+    The rigid hood comes off only along the head's axis within a few degrees
+    (see :func:`hood`); two pinches (``Grasp(pinch=True)``: each a point the
+    dome turns about) let the head guide it, where a firm grip turns it with
+    the hand. The model change it took: two grasp sites on the dome behind
+    the vertex (``doffsim.ppe.hood.CROWN_GRIP``).
+
+    1. Tilt the head forward. 2. Both hands reach over the head and pinch the
+    crown on either side. 3. Pull it along the head's axis (up and forward)
+    until it is clear of the head, never touching the face. 4. Forward and
+    down, away from the face. 5. The left hand lets go; the right carries it
+    out to the right, turns to the bin, lowers it over the bin, lets it
+    settle and lets go. 6. Turn back, arms down.
+    """
+    sites = CROWN_SITES
+    over_bin = (PERSON_BIN_CENTRE[0], PERSON_BIN_CENTRE[1], CROWN_CARRY_HEIGHT)
+    drop = (PERSON_BIN_CENTRE[0], PERSON_BIN_CENTRE[1], CROWN_DROP_HEIGHT)
+    pull = tuple(
+        Move(held(sites, (0.0, 0.0, dz), "head"), {}, 0.8, "pull it along the head's axis")
+        for dz in HOOD_LIFT
+    )
+    return (
+        Move({}, {"neck_flexion": CROWN_HEAD_TILT, **ARMS_RELAXED}, 1.0, "tilt the head forward"),
+        Move(
+            both_hands(lambda side: at_site(sites[side], (0.0, 0.0, -HOOD_APPROACH), face=False)),
+            CROWN_REACH,
+            0.9,
+            "hands over the head to the crown",
+            seed=CROWN_REACH,
+        ),
+        Move(
+            both_hands(lambda side: at_site(sites[side], (0.0, 0.0, -HOOD_TAKE), face=False)),
+            {},
+            0.5,
+            "take the crown",
+        ),
+        # Firm first, so that the second hand's touch cannot turn the dome
+        # about the first hand's pinch; then both loosen to pinches.
+        Grasp("right", sites["right"]),
+        Grasp("left", sites["left"]),
+        Grasp("right", sites["right"], pinch=True),
+        Grasp("left", sites["left"], pinch=True),
+        *pull,
+        Move(held(sites, CROWN_AWAY, "stance"), {}, 0.8, "forward and down, away from the face"),
+        Release("left"),
+        Move(
+            {"right": from_site(sites["right"], CROWN_OUT, "stance")},
+            {**HOOD_LEFT_ASIDE, "neck_flexion": 0.0},
+            0.8,
+            "out to the right, away from the body",
+        ),
+        Move(
+            {"right": in_stance(over_bin)},
+            {"root_yaw": TOWARD_BIN, "lumbar_flexion": deg(15)},
+            1.2,
+            "turn to the bin, hold it over it",
+        ),
+        Move({"right": in_stance(drop)}, {"lumbar_flexion": deg(20)}, 0.8, "lower it over the bin"),
+        Wait(CROWN_SETTLE, "let it stop swinging"),
         Release("right"),
         Wait(0.4, "let it fall"),
         *turn_back_and_rest(),
