@@ -324,7 +324,7 @@ def test_a_finger_may_pass_between_an_apron_and_the_body_at_the_grasp():
     # from the body, inside the 5 mm tools otherwise keep. Only within 1 cm
     # of the grasp does that count as clear (the finger never enters the body).
     subject = subject_from_name(SUBJECT)
-    demo = generate_demonstration("apron", subject)
+    demo = generate_demonstration("apron", subject, technique="waist")
     stance = Stance(0.9, 0.0, math.pi)
     setup = support.build_support(process_demonstration(demo)[0], stance=stance)
     assert setup.feasible and setup.path_intrusion == 0.0
