@@ -110,7 +110,11 @@ def test_items_off_over_the_head_change_once_lifted_over_it(demo):
 
     Their contacts flicker and the coverall's sleeve seams give while they
     are still around the person (``PpeState.surrounds``): the changepoint
-    comes when the lifted part has risen most of its way (>= 80 %).
+    comes only once the lifted part has travelled at least the head's height
+    (vertex to menton). Its collar surrounds the face below the chin, so it
+    cannot clear the vertex before, whichever way it is pulled (straight up
+    by the fringe or the lapels, up and forward along the tilted head's axis
+    by the crown).
     """
     if demo.task not in ("hood", "coverall"):
         pytest.skip("the items that come off over the head")
@@ -119,7 +123,8 @@ def test_items_off_over_the_head_change_once_lifted_over_it(demo):
     z = demo.part_poses[processed.segment.frames, demo.part_names.index(processed.segment.part)]
     rise = z[:, 2, 3] - z[0, 2, 3]
     assert rise.max() > 0.25  # [m]: lifted over the head
-    assert rise[processed.changepoint] >= 0.8 * rise.max()
+    travel = np.linalg.norm(z[:, :3, 3] - z[0, :3, 3], axis=1)
+    assert travel[processed.changepoint] >= demo.subject.anthropometry.head_height
 
 
 def test_an_event_outside_the_item_modules_is_refused():

@@ -251,8 +251,8 @@ def test_an_apron_held_away_on_its_ties_is_still_worn(worn):
     assert not state.tied_to and state.off_body
 
 
-def test_the_panels_let_the_arms_through_and_stop_the_hands(worn):
-    """A film gives way around an arm (ARM_BODIES); the hands still touch it."""
+def test_the_panels_let_the_forearms_through_and_stop_the_hands(worn):
+    """A film gives way around a forearm (ARM_BODIES); hands and upper arms still touch it."""
     from doffsim.ppe.apron import ARM_BODIES, BIB
 
     model, _ = worn
@@ -262,5 +262,20 @@ def test_the_panels_let_the_arms_through_and_stop_the_hands(worn):
                 for k in range(model.nexclude)}
     arms = {model.body(f"human/{b}").id for b in ARM_BODIES}
     assert {frozenset((p, a)) for p in panels for a in arms} <= excluded
-    hands = {model.body(f"human/{s}_hand").id for s in ("left", "right")}
-    assert not any(frozenset((p, h)) in excluded for p in panels for h in hands)
+    assert set(ARM_BODIES) == {"left_forearm", "right_forearm"}
+    others = {model.body(f"human/{s}_{part}").id for s in ("left", "right")
+              for part in ("hand", "upper_arm")} | {model.body("human/torso").id}
+    assert not any(frozenset((p, h)) in excluded for p in panels for h in others)
+
+
+def test_the_wearers_pinch_sites_lie_below_the_neck_loops_ends(worn):
+    """The hands pinch the bib below the robot's neck sites, on their own side."""
+    from doffsim.ppe.apron import PINCH_SITES
+
+    _, handle, data = _fresh(worn)
+    sites = handle.ppe_item.grasp_sites
+    R = data.xmat[handle.human.bodies["torso"]].reshape(3, 3)
+    for pinch, neck, side in zip(PINCH_SITES, NECK_SITES, (1.0, -1.0), strict=True):
+        p, n = (R.T @ data.site_xpos[sites[s]] for s in (pinch, neck))
+        assert 0.02 < n[2] - p[2] < 0.15  # [m] below the loop's end
+        assert side * p[1] > 0.03  # on the hand's own side of the chest

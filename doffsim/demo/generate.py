@@ -73,6 +73,10 @@ REGRIP_REACH = 0.1
 #: those fall short.
 CORRECTIONS = 3
 CORRECTION_SECONDS = 0.3
+#: Where those fall short too, the hand draws back this far in front of the
+#: site [m] (along its approach axis) and reaches again, corrections and all,
+#: once: a person who misses a grip tries again from a little way off.
+REACH_AGAIN = 0.08
 
 
 class ScriptError(DoffsimError):
@@ -281,13 +285,22 @@ class _ScriptRunner:
         # (the palm's orientation out of the arm's reach), as many more with
         # the hand turned as the arm allows. Only a reach that would have
         # missed changes: a script that reached before reaches the same way.
-        for face in (True, False):
-            for _ in range(CORRECTIONS):
-                gap = np.linalg.norm(self.data.site_xpos[hand] - self.data.site_xpos[site])
-                if gap <= GRASP_REACH:
+        def gap() -> float:
+            return float(np.linalg.norm(self.data.site_xpos[hand] - self.data.site_xpos[site]))
+
+        for again in (False, True):
+            if again:
+                if gap() <= GRASP_REACH:
                     break
-                self._move(Move({step.side: at_site(step.site, face=face)}, {},
-                                CORRECTION_SECONDS, "correct the reach"), noise=False)
+                self._move(Move({step.side: at_site(step.site, (0.0, 0.0, -REACH_AGAIN),
+                                                    face=False)}, {},
+                                CORRECTION_SECONDS, "draw back to reach again"), noise=False)
+            for face in (True, False):
+                for _ in range(CORRECTIONS):
+                    if gap() <= GRASP_REACH:
+                        break
+                    self._move(Move({step.side: at_site(step.site, face=face)}, {},
+                                    CORRECTION_SECONDS, "correct the reach"), noise=False)
         try:
             grasp(self.data, grasper, step.site, max_distance=GRASP_REACH, pinch=step.pinch)
         except GraspError as exc:

@@ -22,10 +22,14 @@ loop over the neck) and ``waist_tie`` from the middle panel to the back of
 the waist. Both are pulled forward when the front of the apron is pulled.
 
 Grasp sites (z axis into the sheet, from the front): ``neck_left`` and
-``neck_right`` near the bib's top corners (where the wearer pinches the
-neck loop near the shoulders, and where two grippers hold the bib top),
+``neck_right`` near the bib's top corners (where two grippers hold the bib
+top), ``pinch_left`` and ``pinch_right`` below them (where the wearer's
+hands pinch the bib to tear the neck loop, ``PINCH_U``/``PINCH_V``), and
 ``waist_left`` and ``waist_right`` near the middle panel's side edges at
 the level of the waist tie.
+
+The person's forearms pass through the panels (``ARM_BODIES``: a film gives
+way around a forearm; MuJoCo contact excludes, ``PpeDesign.excludes``).
 
 Fitting (rays at the subject's collision surface, torso frame, neutral
 posture): a grid of rays from the front measures the chest, waist, hips,
@@ -73,17 +77,18 @@ BIB, MIDDLE, SKIRT = NAME, "middle", "skirt"
 CHEST_FOLD, WAIST_FOLD = "chest_fold", "waist_fold"
 NECK_LOOP, WAIST_TIE = "neck_loop", "waist_tie"
 NECK_SITES = ("neck_left", "neck_right")
+#: The wearer's pinches of the neck loop's ends, below the robot's neck sites.
+PINCH_SITES = ("pinch_left", "pinch_right")
 WAIST_SITES = ("waist_left", "waist_right")
 
-#: The person's arms (upper arms and forearms) do not collide with the
-#: panels: a 20 um polyethylene film gives way around an arm laid on it or
-#: brushing its edge, which a rigid panel cannot. With them colliding, a
-#: forearm laid on the bib as the hands reach the neck loop (the CDC's pinch,
-#: elbow near its 150 deg limit) pressed it with 30-80 N and broke both ties
-#: before any grasp, and hands rising from the hips hooked the skirt's edges
-#: (measured, p50 male). The hands still collide: they grasp and push.
-ARM_BODIES = tuple(f"{side}_{part}" for side in ("left", "right")
-                   for part in ("upper_arm", "forearm"))
+#: The person's forearms do not collide with the panels: a 20 um
+#: polyethylene film gives way around a forearm laid on it, which a rigid
+#: panel cannot. With them colliding, a forearm laid on the bib as the hands
+#: reach the neck loop (the CDC's pinch, elbow near its 150 deg limit)
+#: pressed it with 30-80 N and broke both ties before any grasp (measured,
+#: p50 male). The upper arms and the hands still collide (the hands grasp
+#: and push).
+ARM_BODIES = ("left_forearm", "right_forearm")
 
 SHEET_RGBA = (0.88, 0.93, 0.98, 0.92)
 TIE_RGBA = (0.75, 0.85, 0.95, 1.0)
@@ -120,6 +125,16 @@ MASS = 0.070
 NECK_LOOP_THRESHOLD = 20.0
 WAIST_TIE_THRESHOLD = 25.0
 
+#: The wearer's pinch sites (``pinch_left``, ``pinch_right``: where the hands
+#: take the bib to tear the neck loop, the CDC's "pinch the neck loop near
+#: the shoulders") at u = +-0.7 across and v = 0.35 down the bib, below the
+#: loop's ends (doffsim choice, measured): the 6-DOF arm (no scapula, no
+#: forearm pronation) reaches no higher. At the robot's neck sites (u 0.8,
+#: v 0.12) 4 of 24 subjects' hands stopped 3.1-4.2 cm short (3 cm allowed);
+#: at (0.8, 0.35) 1 of 23; at (0.7, 0.35) none of 23 (20 simulated subjects,
+#: p5-female, p50-male, p95-male). Held 1.5-2.5 cm off the sheet instead,
+#: the pinched apron ended on the body for 1-3 of 5.
+PINCH_U, PINCH_V = 0.7, 0.35
 PAD_RADIUS = 0.005  # [m] sphere pads (STACK_NOTES: small pads seat items)
 #: Lateral position of the pads, as a fraction of the panel's half angle.
 PAD_U = 0.35
@@ -721,6 +736,8 @@ def build_apron(anthropometry: Anthropometry, surface: HumanSurface | None = Non
     _add_ties_drawn(bib, middle, classes, fit)
     for name, u in zip(NECK_SITES, (0.8, -0.8), strict=True):
         _add_site(bib, fit.bib, name, u, 0.12)
+    for name, u in zip(PINCH_SITES, (PINCH_U, -PINCH_U), strict=True):
+        _add_site(bib, fit.bib, name, u, PINCH_V)
     v_tie = _v_at(fit.middle, fit.waist_back[2])
     for name, u in zip(WAIST_SITES, (0.85, -0.85), strict=True):
         _add_site(middle, fit.middle, name, u, v_tie)
@@ -731,7 +748,8 @@ def build_apron(anthropometry: Anthropometry, surface: HumanSurface | None = Non
         anchor="torso",
         T_anchor_item=fit.bib.T,
         joint_qpos=FrozenMap({CHEST_FOLD: 0.0, WAIST_FOLD: 0.0}),
-        grasp_sites=FrozenMap(dict.fromkeys(NECK_SITES + WAIST_SITES, "gripper")),
+        grasp_sites=FrozenMap({**dict.fromkeys(NECK_SITES + WAIST_SITES, "gripper"),
+                               **dict.fromkeys(PINCH_SITES, "hand")}),
         ties=(
             Tie(
                 NECK_LOOP,
@@ -752,7 +770,7 @@ def build_apron(anthropometry: Anthropometry, surface: HumanSurface | None = Non
                        for arm in ARM_BODIES),
         notes=(
             "rigid panels: width bounded by the hanging arms (real aprons wrap under them)",
-            "the panels pass through the upper arms and forearms (a film gives way around them)",
+            "the panels let the forearms through (a film gives way around them)",
             "tie thresholds are estimates (UNVERIFIED)",
         ),
     )

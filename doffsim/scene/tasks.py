@@ -48,8 +48,9 @@ ITEM_PARTS: Mapping[str, tuple[str, ...]] = FrozenMap({
 #: The grasp sites of each item and the robot tool that takes each (``"hand"``:
 #: the person's only), as ``PpeDesign.grasp_sites`` (checked likewise).
 ITEM_GRASP_SITES: Mapping[str, Mapping[str, str]] = FrozenMap({
-    "apron": FrozenMap(dict.fromkeys(("neck_left", "neck_right", "waist_left", "waist_right"),
-                                     "gripper")),
+    "apron": FrozenMap({**dict.fromkeys(("neck_left", "neck_right", "waist_left",
+                                         "waist_right"), "gripper"),
+                        **dict.fromkeys(("pinch_left", "pinch_right"), "hand")}),
     "faceshield": FrozenMap({"visor_lip": "suction", "headband_back": "hand",
                              "visor_edge": "hand"}),
     "goggles": FrozenMap({"strap_back": "hand", "frame_front": "suction", "frame_side": "hand"}),

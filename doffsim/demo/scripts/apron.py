@@ -13,7 +13,7 @@ from doffsim.demo.scripts.common import (
     turn_back_and_rest,
 )
 from doffsim.demo.steps import Grasp, Move, Release, Step, Wait, at_site
-from doffsim.ppe.apron import NECK_SITES
+from doffsim.ppe.apron import PINCH_SITES
 
 #: Apron (doffsim choices, in the ranges of DOFFING_PROTOCOLS.md): the trunk
 #: leans forward 25 deg (20-30 deg) so that the apron hangs away; the hands
@@ -24,8 +24,11 @@ APRON_REACH = arm_posture(shoulder_abduction=20, elbow_flexion=90)
 #: How far the held apron goes on toward the bin once the body has turned,
 #: and how much higher [m] (its hem clears the rim), then how far it is
 #: lowered into the bin before the hands let go [m] (the hem inside the bin).
+#: Lowered 0.25 m, 2 of 23 waist aprons (20 simulated subjects, p5-female,
+#: p50-male, p95-male) fell out over the near rim onto the feet; 0.35 m, 1
+#: (0.40 m, 1; measured with the forearms let through the panels).
 APRON_OVER_BIN = (0.35, 0.15)
-APRON_INTO_BIN = 0.25
+APRON_INTO_BIN = 0.35
 #: Then the hands push on toward the bin's far side [m], tipping the apron
 #: (its hem in the bin) away from the person before they let go. Without it
 #: ~1 drop in 10 fell back over the near rim onto the feet (42 subjects).
@@ -106,10 +109,10 @@ def apron() -> tuple[Step, ...]:
 
 
 #: CDC technique: the arms first go out to the sides (clear of the skirt's
-#: edges, which hands rising from the hips hooked), then the hands pinch the
-#: neck loop where it leaves the bib's top corners (``neck_left``,
-#: ``neck_right``), approached from 8 cm in front, elbows bent near their
-#: limit (an IK seed and rest posture [deg]).
+#: edges, which hands rising from the hips hooked with 16-230 N and broke the
+#: ties), then the hands pinch the bib below the neck loop's ends
+#: (``doffsim.ppe.apron.PINCH_SITES``), approached from 8 cm in front,
+#: elbows bent near their limit (an IK seed and rest posture [deg]).
 APRON_ARMS_OUT = arm_posture(shoulder_abduction=35, elbow_flexion=30)
 APRON_NECK_REACH = arm_posture(shoulder_flexion=60, shoulder_abduction=10, elbow_flexion=140)
 APRON_NECK_APPROACH = 0.08
@@ -124,19 +127,21 @@ APRON_AWAY = (0.15, 0.0, -0.10)
 def apron_cdc() -> tuple[Step, ...]:
     """Apron, the CDC's way: both hands pinch the neck loop near the shoulders and tear it.
 
-    The model change it took: the panels do not collide with the person's
-    upper arms and forearms (``doffsim.ppe.apron.ARM_BODIES``: a film gives
-    way around an arm).
+    The model changes it took (``doffsim.ppe.apron``): the panels let the
+    person's forearms through (``ARM_BODIES``: a film gives way around a
+    forearm; a forearm laid on the rigid bib broke both ties before any
+    grasp), and the pinch sites below the loop's ends (``PINCH_SITES``: the
+    arm reaches no higher for every body).
 
     1. Lean forward (the apron hangs away). 2. Arms out to the sides, then
-    both hands pinch the neck loop at the bib's top corners. 3. A sharp pull
+    both hands pinch the bib below the neck loop's ends. 3. A sharp pull
     forward tears the neck loop; pulled on down, the bib folds forward and
     the waist tie gives. 4. Held away from the body (rigid panels fold about
     their hinges; they cannot be rolled). 5. Turn to the bin, hold it over
     it, lower it in and tip it away from the body, let go. 6. Arms out of
     its way and a step back; turn back, arms down.
     """
-    sites = {"left": NECK_SITES[0], "right": NECK_SITES[1]}
+    sites = {"left": PINCH_SITES[0], "right": PINCH_SITES[1]}
     return (
         Move({}, {"lumbar_flexion": APRON_LEAN}, 1.0, "lean forward"),
         Move({}, APRON_ARMS_OUT, 0.6, "arms out to the sides, clear of the apron"),
