@@ -26,7 +26,8 @@ forehead pads for 4 of 6 demonstrations (p5 female and p50 male, both
 techniques; measured), where a real shield's elastic would hold it; the
 apron, hood and coverall have no site a hand pushes them by (straightening
 the hood needs a grip, i.e. a grasp event the planners would take for a
-manipulation).
+manipulation: pushed up by its ``crown_right`` pinch site instead, the
+rigid hood was knocked off the head and fell 0.72 m, p50 male, measured).
 """
 
 from __future__ import annotations
