@@ -35,6 +35,43 @@ APRON_INTO_BIN = 0.35
 APRON_TIP = (0.2, 0.0)
 
 
+def _into_the_bin(sites: dict[str, str]) -> tuple[Step, ...]:
+    """The end of both techniques, the apron off and held by both hands.
+
+    Hold it away from the body (the bib and skirt fold about their hinges;
+    rigid panels cannot be rolled into a bundle); turn to the bin, hold it
+    over it (slowly: the skirt swings on its hinge), lower it in and tip it
+    away from the body (so that it falls into the bin, not back out toward
+    the feet), let go; arms out of its way and a step back from the bin; turn
+    back (the person ends a step back and to the left of where they stood);
+    arms down, a little away from the hips.
+    """
+    return (
+        Move(
+            held(sites, (0.10, 0.0, 0.20), "stance"),
+            {"lumbar_flexion": deg(10)},
+            0.8,
+            "hold it forward, away from the body",
+        ),
+        Move({}, {"root_yaw": TOWARD_BIN, "lumbar_flexion": deg(15)}, 1.2, "turn to the bin"),
+        Move(held(sites, toward_bin(*APRON_OVER_BIN), "stance"), {}, 1.5, "hold it over the bin"),
+        Move(
+            held(sites, (0.0, 0.0, -APRON_INTO_BIN), "stance"),
+            {"lumbar_flexion": deg(25)},
+            1.0,
+            "lower it into the bin",
+        ),
+        Move(held(sites, toward_bin(*APRON_TIP), "stance"), {}, 0.6, "tip it away"),
+        Release("left"),
+        Release("right"),
+        Move(
+            {}, {**ARMS_FORWARD, **STEP_BACK}, 0.6, "hands out of its way, step back from the bin"
+        ),
+        Wait(0.3, "let it fall"),
+        *turn_back_and_rest(),
+    )
+
+
 def apron() -> tuple[Step, ...]:
     """Apron: taken at the sides of the waist, pulled forward until both ties give, binned.
 
@@ -83,28 +120,7 @@ def apron() -> tuple[Step, ...]:
             "pull it forward, away from the body: the ties give",
         ),
         Move(held(sites, (0.08, 0.0, -0.15), "torso"), {}, 0.8, "pull forward and down"),
-        Move(
-            held(sites, (0.10, 0.0, 0.20), "stance"),
-            {"lumbar_flexion": deg(10)},
-            0.8,
-            "hold it forward, away from the body",
-        ),
-        Move({}, {"root_yaw": TOWARD_BIN, "lumbar_flexion": deg(15)}, 1.2, "turn to the bin"),
-        Move(held(sites, toward_bin(*APRON_OVER_BIN), "stance"), {}, 1.5, "hold it over the bin"),
-        Move(
-            held(sites, (0.0, 0.0, -APRON_INTO_BIN), "stance"),
-            {"lumbar_flexion": deg(25)},
-            1.0,
-            "lower it into the bin",
-        ),
-        Move(held(sites, toward_bin(*APRON_TIP), "stance"), {}, 0.6, "tip it away"),
-        Release("left"),
-        Release("right"),
-        Move(
-            {}, {**ARMS_FORWARD, **STEP_BACK}, 0.6, "hands out of its way, step back from the bin"
-        ),
-        Wait(0.3, "let it fall"),
-        *turn_back_and_rest(),
+        *_into_the_bin(sites),
     )
 
 
@@ -165,26 +181,5 @@ def apron_cdc() -> tuple[Step, ...]:
         Move(held(sites, APRON_TEAR, "torso"), {}, 0.6, "a sharp pull forward: the loop tears"),
         Move(held(sites, APRON_ROLL_DOWN, "torso"), {}, 0.8, "on down: the waist tie gives"),
         Move(held(sites, APRON_AWAY, "torso"), {}, 0.8, "forward, away from the body"),
-        Move(
-            held(sites, (0.10, 0.0, 0.20), "stance"),
-            {"lumbar_flexion": deg(10)},
-            0.8,
-            "hold it forward, away from the body",
-        ),
-        Move({}, {"root_yaw": TOWARD_BIN, "lumbar_flexion": deg(15)}, 1.2, "turn to the bin"),
-        Move(held(sites, toward_bin(*APRON_OVER_BIN), "stance"), {}, 1.5, "hold it over the bin"),
-        Move(
-            held(sites, (0.0, 0.0, -APRON_INTO_BIN), "stance"),
-            {"lumbar_flexion": deg(25)},
-            1.0,
-            "lower it into the bin",
-        ),
-        Move(held(sites, toward_bin(*APRON_TIP), "stance"), {}, 0.6, "tip it away"),
-        Release("left"),
-        Release("right"),
-        Move(
-            {}, {**ARMS_FORWARD, **STEP_BACK}, 0.6, "hands out of its way, step back from the bin"
-        ),
-        Wait(0.3, "let it fall"),
-        *turn_back_and_rest(),
+        *_into_the_bin(sites),
     )

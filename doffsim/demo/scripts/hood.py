@@ -60,6 +60,36 @@ HOOD_CARRY_HEIGHT = 1.05
 HOOD_DROP_HEIGHT = 0.93
 
 
+def _right_hand_to_the_bin(
+    site: str, out: tuple[float, float, float], posture: dict, over_bin: tuple, drop: tuple,
+    settle: float = 0.0,
+) -> tuple[Step, ...]:
+    """The end of both techniques, the hood off the head and held by both hands.
+
+    The left hand lets go and goes aside (``posture``); the right carries the
+    hood ``out`` [m, stance axes] from ``site``, turns to the bin with it,
+    holds it at ``over_bin`` and lowers it to ``drop`` [m, stance frame],
+    holds still ``settle`` [s] (none by default), lets go; turn back, arms
+    down.
+    """
+    return (
+        Release("left"),
+        Move({"right": from_site(site, out, "stance")}, posture, 0.8,
+             "out to the right, away from the body"),
+        Move(
+            {"right": in_stance(over_bin)},
+            {"root_yaw": TOWARD_BIN, "lumbar_flexion": deg(15)},
+            1.2,
+            "turn to the bin, hold it over it",
+        ),
+        Move({"right": in_stance(drop)}, {"lumbar_flexion": deg(20)}, 0.8, "lower it over the bin"),
+        *((Wait(settle, "let it stop swinging"),) if settle > 0 else ()),
+        Release("right"),
+        Wait(0.4, "let it fall"),
+        *turn_back_and_rest(),
+    )
+
+
 def hood() -> tuple[Step, ...]:
     """Hood: both hands turn up the front of the fringe and lift it straight up off the head.
 
@@ -113,23 +143,7 @@ def hood() -> tuple[Step, ...]:
             held(sites, HOOD_FORWARD, "stance"), {"neck_flexion": 0.0}, 0.8, "forward off the head"
         ),
         Move(held(sites, HOOD_AWAY, "stance"), {}, 0.8, "forward and down, away from the face"),
-        Release("left"),
-        Move(
-            {"right": from_site(sites["right"], HOOD_OUT, "stance")},
-            HOOD_LEFT_ASIDE,
-            0.8,
-            "out to the right, away from the body",
-        ),
-        Move(
-            {"right": in_stance(over_bin)},
-            {"root_yaw": TOWARD_BIN, "lumbar_flexion": deg(15)},
-            1.2,
-            "turn to the bin, hold it over it",
-        ),
-        Move({"right": in_stance(drop)}, {"lumbar_flexion": deg(20)}, 0.8, "lower it over the bin"),
-        Release("right"),
-        Wait(0.4, "let it fall"),
-        *turn_back_and_rest(),
+        *_right_hand_to_the_bin(sites["right"], HOOD_OUT, HOOD_LEFT_ASIDE, over_bin, drop),
     )
 
 
@@ -205,22 +219,6 @@ def hood_crown() -> tuple[Step, ...]:
         Grasp("left", sites["left"], pinch=True),
         *pull,
         Move(held(sites, CROWN_AWAY, "stance"), {}, 0.8, "forward and down, away from the face"),
-        Release("left"),
-        Move(
-            {"right": from_site(sites["right"], CROWN_OUT, "stance")},
-            {**HOOD_LEFT_ASIDE, "neck_flexion": 0.0},
-            0.8,
-            "out to the right, away from the body",
-        ),
-        Move(
-            {"right": in_stance(over_bin)},
-            {"root_yaw": TOWARD_BIN, "lumbar_flexion": deg(15)},
-            1.2,
-            "turn to the bin, hold it over it",
-        ),
-        Move({"right": in_stance(drop)}, {"lumbar_flexion": deg(20)}, 0.8, "lower it over the bin"),
-        Wait(CROWN_SETTLE, "let it stop swinging"),
-        Release("right"),
-        Wait(0.4, "let it fall"),
-        *turn_back_and_rest(),
+        *_right_hand_to_the_bin(sites["right"], CROWN_OUT, {**HOOD_LEFT_ASIDE, "neck_flexion": 0.0},
+                                over_bin, drop, settle=CROWN_SETTLE),
     )
