@@ -422,8 +422,9 @@ def subject_to_header(subject: Subject) -> dict[str, Any]:
 
     ``{"name", "seed", "anthropometry": {<every Anthropometry field>},
     "style": {"speed", "pause", "noise", "tremor"}, "behaviour": {<item>:
-    {"technique", "face_touches": [[time, region, side], ...]}}}`` (lengths
-    [m], mass [kg], pause [s], noise [m], tremor [rad], time [s]).
+    {"technique", "face_touches": [[time, region, side], ...], "adjustments":
+    [time, ...], "slips": [grasp index, ...]}}}`` (lengths [m], mass [kg],
+    pause [s], noise [m], tremor [rad], time [s]).
     """
     from doffsim.demo import behaviour  # (see subject_from_header)
 

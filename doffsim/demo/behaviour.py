@@ -221,7 +221,6 @@ class Behaviour:
         return Behaviour(FrozenMap(items))
 
 
-
 def item_stream(seed: int, item: str) -> np.random.Generator:
     """The random stream of one subject's behaviour for one item (see the module docstring)."""
     key = (BEHAVIOUR_STREAM, zlib.crc32(item.encode()))

@@ -62,8 +62,6 @@ TOUCH_SEED = {"shoulder_flexion": np.radians(50.0), "shoulder_abduction": np.rad
 TOUCH_VIA = {"shoulder_flexion": np.radians(20.0), "shoulder_abduction": np.radians(50.0),
              "shoulder_rotation": 0.0, "elbow_flexion": np.radians(120.0),
              "wrist_flexion": 0.0, "wrist_deviation": 0.0}
-
-
 #: The hand's site aims this far in front of the face point [m]: the grasp
 #: site lies a hand's thickness off the palm, so the fingers rest on the skin
 #: rather than press into it (aimed at the point itself, a p95 male's hand

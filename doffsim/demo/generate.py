@@ -281,26 +281,12 @@ class _ScriptRunner:
         grasper = f"human/{step.side}"
         site = self.handle.ppe_item.grasp_sites[step.site]
         hand = self.handle.human.grasp_sites[step.side]
-        # Corrections with the palm facing the site; where those fall short
-        # (the palm's orientation out of the arm's reach), as many more with
-        # the hand turned as the arm allows. Only a reach that would have
-        # missed changes: a script that reached before reaches the same way.
-        def gap() -> float:
-            return float(np.linalg.norm(self.data.site_xpos[hand] - self.data.site_xpos[site]))
-
-        for again in (False, True):
-            if again:
-                if gap() <= GRASP_REACH:
-                    break
-                self._move(Move({step.side: at_site(step.site, (0.0, 0.0, -REACH_AGAIN),
-                                                    face=False)}, {},
-                                CORRECTION_SECONDS, "draw back to reach again"), noise=False)
-            for face in (True, False):
-                for _ in range(CORRECTIONS):
-                    if gap() <= GRASP_REACH:
-                        break
-                    self._move(Move({step.side: at_site(step.site, face=face)}, {},
-                                    CORRECTION_SECONDS, "correct the reach"), noise=False)
+        # Only a reach that would have missed changes: a script that reached
+        # before reaches the same way.
+        if not self._correct(step.side, step.site, hand, site):
+            self._move(Move({step.side: at_site(step.site, (0.0, 0.0, -REACH_AGAIN), face=False)},
+                            {}, CORRECTION_SECONDS, "draw back to reach again"), noise=False)
+            self._correct(step.side, step.site, hand, site)
         try:
             grasp(self.data, grasper, step.site, max_distance=GRASP_REACH, pinch=step.pinch)
         except GraspError as exc:
@@ -309,6 +295,23 @@ class _ScriptRunner:
             ) from exc
         part = self.model.body(int(self.model.site_bodyid[site])).name[len(PPE_PREFIX) :]
         self.events.append(GraspEvent(self.data.time, grasper, step.site, part, "grasp"))
+
+    def _correct(self, side: str, name: str, hand: int, site: int) -> bool:
+        """Corrective reaches until the hand is within GRASP_REACH of the site; whether it is.
+
+        First with the palm facing the site; where those fall short (the
+        palm's orientation out of the arm's reach), as many more with the hand
+        turned as the arm allows.
+        """
+        for face in (True, False):
+            for _ in range(CORRECTIONS):
+                if np.linalg.norm(self.data.site_xpos[hand] - self.data.site_xpos[site]) <= (
+                        GRASP_REACH):
+                    return True
+                self._move(Move({side: at_site(name, face=face)}, {}, CORRECTION_SECONDS,
+                                "correct the reach"), noise=False)
+        return bool(np.linalg.norm(self.data.site_xpos[hand] - self.data.site_xpos[site])
+                    <= GRASP_REACH)
 
     # Face touches and adjustments (doffsim.demo.excursion) ----------------------
     def elapsed(self) -> float:

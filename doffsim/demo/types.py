@@ -378,6 +378,22 @@ def _validated_fields(demo: Demonstration) -> dict[str, object]:
     }
 
 
+def _records(field_name: str, records: object, record_type: type) -> list[tuple[int, tuple]]:
+    """``records`` as (index, record) pairs, each a tuple as long as ``record_type``'s fields.
+
+    Raises:
+        InvalidValueError: For a value that is not a sequence, or a record of the wrong shape.
+    """
+    kind = record_type.__name__
+    if isinstance(records, (str, bytes)) or not isinstance(records, (tuple, list)):
+        raise InvalidValueError(f"{field_name} must be a sequence of {kind}; got "
+                                f"{type(records).__name__}")
+    for k, record in enumerate(records):
+        if not isinstance(record, (tuple, list)) or len(record) != len(record_type._fields):
+            raise InvalidValueError(f"{field_name}[{k}] must be a {kind}; got {record!r}")
+    return list(enumerate(records))
+
+
 def _excursions(field_name: str, records: object, times: np.ndarray, record_type: type,
                 target: str, choices: Sequence[str]) -> tuple:
     """``records`` as ``record_type`` (start, end, target, side, reached) in time order.
@@ -390,15 +406,8 @@ def _excursions(field_name: str, records: object, times: np.ndarray, record_type
         InvalidValueError: Naming ``field_name``, the record and the problem.
         UnknownNameError: For an unknown target or hand.
     """
-    kind = record_type.__name__
-    if isinstance(records, (str, bytes)) or not isinstance(records, (tuple, list)):
-        raise InvalidValueError(f"{field_name} must be a sequence of {kind}; got "
-                                f"{type(records).__name__}")
     out = []
-    for k, record in enumerate(records):
-        if not isinstance(record, (tuple, list)) or len(record) != len(record_type._fields):
-            raise InvalidValueError(f"{field_name}[{k}] must be a {kind}; got {record!r}")
-        start, end, aim, side, reached = record
+    for k, (start, end, aim, side, reached) in _records(field_name, records, record_type):
         if not isinstance(reached, (bool, np.bool_)):
             raise InvalidValueError(f"{field_name}[{k}].reached must be true or false; "
                                     f"got {reached!r}")
@@ -419,14 +428,8 @@ def _excursions(field_name: str, records: object, times: np.ndarray, record_type
 
 def _slips(records: object, times: np.ndarray, task: str) -> tuple[SlipRecord, ...]:
     """``records`` as SlipRecords in time order within the span, or raises naming it."""
-    if isinstance(records, (str, bytes)) or not isinstance(records, (tuple, list)):
-        raise InvalidValueError(f"slips must be a sequence of SlipRecord; got "
-                                f"{type(records).__name__}")
     out = []
-    for k, record in enumerate(records):
-        if not isinstance(record, (tuple, list)) or len(record) != len(SlipRecord._fields):
-            raise InvalidValueError(f"slips[{k}] must be a SlipRecord; got {record!r}")
-        time, side, site = record
+    for k, (time, side, site) in _records("slips", records, SlipRecord):
         time = real_scalar(f"slips[{k}].time", time, "a time [s]")
         if not times[0] <= time <= times[-1] or (out and time < out[-1].time):
             raise InvalidValueError(f"slips[{k}] at {time} s is not in time order within the "

@@ -640,18 +640,17 @@ def _add_crown(dome, scale: np.ndarray) -> None:
     """
     a, b, h = (np.array([DOME_A, DOME_B, DOME_B]) + SHELL_THICKNESS) * scale
     polar, azimuth = CROWN_GRIP
-    grips = {
-        "crown": (CROWN_ANGLE, math.pi),
-        "crown_left": (polar, azimuth),
-        "crown_right": (polar, -azimuth),
+    grips = {  # name: (polar angle, azimuth, stand-off off the shell [m])
+        "crown": (CROWN_ANGLE, math.pi, 0.0),
+        "crown_left": (polar, azimuth, CROWN_STANDOFF),
+        "crown_right": (polar, -azimuth, CROWN_STANDOFF),
     }
-    for name, (polar, azimuth) in grips.items():
+    for name, (polar, azimuth, standoff) in grips.items():
         direction = np.array([math.sin(polar) * math.cos(azimuth),
                               math.sin(polar) * math.sin(azimuth), math.cos(polar)])
         point = direction * np.array([a, b, h])
         inward = -point / np.array([a, b, h]) ** 2  # the ellipsoid's normal, inward
-        if name != "crown":  # a pinch holds the fabric lifted off the dome
-            point = point - CROWN_STANDOFF * inward / np.linalg.norm(inward)
+        point = point - standoff * inward / np.linalg.norm(inward)
         dome.add_site(
             name=name,
             pos=point.tolist(),

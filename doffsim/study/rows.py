@@ -59,6 +59,7 @@ _FLAG_COLUMNS = ("feasible", "off_body", "safe", "success")
 #: Row field -> its column, for the counts (integers >= 0).
 _COUNT_COLUMNS = (("face_touches", "face_touches"), ("adjustments", "adjustments"),
                   ("slips", "slips"))
+_COUNT_CELLS = frozenset(column for _, column in _COUNT_COLUMNS)
 _STANCE_COLUMNS = ("stance_x", "stance_y", "stance_theta")
 _TEXT_COLUMNS = ("task", "subject", "condition", "variant", "technique", "note")
 
@@ -248,8 +249,6 @@ class StudyRow:
                 cells[column] = "true" if value else "false"
             elif isinstance(value, float):
                 cells[column] = repr(value)
-            elif isinstance(value, int):
-                cells[column] = str(value)
             else:
                 cells[column] = str(value)
         return cells
@@ -275,7 +274,7 @@ class StudyRow:
                     raise InvalidValueError(
                         f"{where}: column {column!r} must be true, false or empty; got {cell!r}")
                 record[column] = None if cell == "" else cell == "true"
-            elif column in dict(_COUNT_COLUMNS).values():
+            elif column in _COUNT_CELLS:
                 if cell and not (cell.isascii() and cell.isdigit()):
                     raise InvalidValueError(
                         f"{where}: column {column!r} must be a count or empty; got {cell!r}")
