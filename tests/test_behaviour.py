@@ -117,6 +117,32 @@ def test_face_touches_are_a_poisson_process_with_the_files_rate_and_regions(rate
     assert all(b.time >= a.time for d in draws for a, b in itertools.pairwise(d))
 
 
+def test_the_touches_held_back_when_told_are_a_thinning_of_the_drawn_ones(rates):
+    """Each touch held back with probability 1 - kept_when_told; the rest of the draw unchanged."""
+    n = 2000
+    touches = [t for seed in range(n) for t in draw_item_behaviour(seed, "apron", rates)
+               .face_touches]
+    p = 1.0 - rates.kept_when_told
+    share = sum(t.held_back for t in touches) / len(touches)
+    assert abs(share - p) <= 4.0 * math.sqrt(p * (1 - p) / len(touches))
+    # The draw comes last: with every touch kept, the same touches, none held back.
+    keep_all = dataclasses.replace(rates, kept_when_told=1.0)
+    for seed in range(50):
+        a, b = (draw_item_behaviour(seed, "apron", r) for r in (rates, keep_all))
+        assert [dataclasses.replace(t, held_back=False) for t in a.face_touches] == list(
+            b.face_touches)
+        assert (a.technique, a.slips) == (b.technique, b.slips)
+        assert not any(t.held_back for t in b.face_touches)
+    behaviour = draw_behaviour(11, rates)
+    told = behaviour.told_not_to_touch()
+    for item in PPE_ITEMS:
+        assert told.item(item).face_touches == tuple(
+            t for t in behaviour.item(item).face_touches if not t.held_back)
+        assert told.item(item).technique == behaviour.item(item).technique
+    with pytest.raises(InvalidValueError, match="held_back"):
+        FaceTouch(1.0, "mouth", "left", held_back="yes")
+
+
 def test_draws_are_seeded_per_item_and_subjects_carry_them(rates):
     assert draw_behaviour(7, rates) == draw_behaviour(7, rates)
     assert draw_behaviour(7, rates) != draw_behaviour(8, rates)
@@ -166,6 +192,11 @@ def test_study_switches(rates):
 def test_behaviour_round_trips_through_json_and_bad_json_is_named():
     drawn = draw_behaviour(5)
     assert behaviour_from_json(behaviour_to_json(drawn), "here") == drawn
+    assert any(t.held_back for b in drawn.items.values() for t in b.face_touches)
+    old = behaviour_to_json(drawn)  # before the instruction's draw: [time, region, side]
+    old["apron"]["face_touches"] = [[1.0, "mouth", "left"]]
+    assert behaviour_from_json(old, "here").item("apron").face_touches == (
+        FaceTouch(1.0, "mouth", "left", held_back=False),)
     bad = behaviour_to_json(drawn)
     bad["goggles"]["face_touches"] = [[1.0, "ear", "left"]]
     with pytest.raises(InvalidValueError, match=r"here.*ear"):
@@ -243,7 +274,8 @@ def test_demonstration_files_keep_technique_touches_and_the_subjects_behaviour(t
     behaviour = subject.behaviour.item("goggles")
     subject = dataclasses.replace(subject, behaviour=Behaviour(
         {**subject.behaviour.items,
-         "goggles": ItemBehaviour("front_grab", (FaceTouch(0.2, "cheek", "left"),))}))
+         "goggles": ItemBehaviour("front_grab", (FaceTouch(0.2, "cheek", "left",
+                                                           held_back=True),))}))
     assert behaviour.technique == "front_grab"
     subject = dataclasses.replace(subject, behaviour=Behaviour(
         {**subject.behaviour.items, "goggles": dataclasses.replace(
@@ -253,6 +285,7 @@ def test_demonstration_files_keep_technique_touches_and_the_subjects_behaviour(t
     assert len(demo.adjustments) == 1 and len(demo.slips) == 1
     back = load_demonstration(save_demonstration(demo, tmp_path / "demo.npz"))
     assert back.technique == demo.technique and back.face_touches == demo.face_touches
+    assert back.face_touches[0].held_back
     assert back.adjustments == demo.adjustments and back.slips == demo.slips
     assert back.subject == subject
     np.testing.assert_array_equal(back.human_qpos, demo.human_qpos)
@@ -299,6 +332,41 @@ def test_an_assisted_trial_counts_the_touches_its_own_steps_replay():
     assert steps is not None and demo.times[steps.demo_frames - 1] > demo.face_touches[-1].end
     assert replayed_events(demo, steps).face_touches == 1
     assert replayed_events(demo, None) is None
+
+
+def test_the_assisted_person_told_not_to_touch_the_face_holds_the_touch_back():
+    """Own steps from the demonstration made again without the held-back touch, in physics."""
+    from doffsim.context import RunContext
+    from doffsim.process.processed import process_demonstration
+    from doffsim.study.unit import replayed_events, told_person_steps
+
+    context = RunContext()
+    base = subject_from_name("p50-male")
+    results = {}
+    for held_back in (False, True):
+        items = dict(base.behaviour.items)
+        items["coverall"] = ItemBehaviour("over_head", (FaceTouch(0.3, "mouth", "left",
+                                                                  held_back=held_back),))
+        subject = dataclasses.replace(base, behaviour=Behaviour(items))
+        demo = generate_demonstration("coverall", subject, context=context)
+        (touch,) = demo.face_touches
+        assert touch.reached and touch.held_back == held_back
+        processed = process_demonstration(demo, context=context)
+        steps, told, note = told_person_steps("coverall", subject, demo, processed[0], context)
+        assert note == "" and steps.ties == processed[0].person_steps.ties
+        results[held_back] = (demo, processed[0].person_steps, steps, told)
+        assert replayed_events(told, steps).face_touches == (0 if held_back else 1)
+    demo, original, steps, told = results[False]
+    assert steps is original and told is demo  # a touch the person makes anyway stays
+    demo, original, steps, told = results[True]
+    (touch,) = demo.face_touches
+    assert told.face_touches == ()
+    # The same motion up to the touch, then the script goes on at once: shorter, by at most
+    # the touch's length (less where the touch overlapped a pause of the script).
+    first = int(np.searchsorted(demo.times, touch.start))
+    np.testing.assert_array_equal(told.human_qpos[:first], demo.human_qpos[:first])
+    assert 0.5 < original.duration - steps.duration <= touch.end - touch.start + 1e-9
+    assert [e.action for e in steps.events] == [e.action for e in original.events]
 
 
 def test_an_adjustment_pushes_the_goggles_up_and_leaves_the_grasps_alone():

@@ -13,7 +13,9 @@ and checks it;
 * for the goggles, at most one adjustment (the item
   pushed up on the face, ``doffsim.demo.adjustment``), with the file's
   probability, due at a uniform time in the file's window;
-* slips: each of the script's first grasps slips with the file's probability.
+* slips: each of the script's first grasps slips with the file's probability;
+* which face touches the person holds back when told not to touch the face
+  (the assisted trials), each with probability ``1 - kept_when_told``.
 
 Every draw of an item comes from its own stream,
 ``SeedSequence(seed, spawn_key=(BEHAVIOUR_STREAM, crc32(item)))``, so it
@@ -64,11 +66,14 @@ class FaceTouch:
         region: One of :data:`FACE_REGIONS`.
         side: The hand the person would use (``"left"``/``"right"``); the
             other one if that one holds something.
+        held_back: Whether the person holds this touch back when told not to
+            touch the face (the assisted trials: ``doffsim.process.person_steps``).
     """
 
     time: float
     region: str
     side: str
+    held_back: bool = False
 
     def __post_init__(self) -> None:
         if (isinstance(self.time, bool) or not isinstance(self.time, (int, float, np.floating))
@@ -80,6 +85,10 @@ class FaceTouch:
             raise unknown_name("face region", self.region, FACE_REGIONS)
         if self.side not in SIDES:
             raise unknown_name("hand", self.side, SIDES)
+        if not isinstance(self.held_back, (bool, np.bool_)):
+            raise InvalidValueError(f"FaceTouch.held_back must be true or false; "
+                                    f"got {self.held_back!r}")
+        object.__setattr__(self, "held_back", bool(self.held_back))
 
 
 @dataclass(frozen=True)
@@ -209,6 +218,12 @@ class Behaviour:
             raise unknown_name("PPE item", task, PPE_ITEMS)
         return self.items[task]
 
+    def told_not_to_touch(self) -> Behaviour:
+        """The same behaviour without the touches held back when told not to touch the face."""
+        return Behaviour(FrozenMap({
+            item: replace(b, face_touches=tuple(t for t in b.face_touches if not t.held_back))
+            for item, b in self.items.items()}))
+
     def with_techniques(self, techniques: Mapping[str, str]) -> Behaviour:
         """The same behaviour with some items' techniques forced (``--technique``).
 
@@ -238,7 +253,9 @@ def draw_item_behaviour(seed: int, item: str, rates: BehaviourRates) -> ItemBeha
     then, for an item with an adjustment, two uniform doubles: one adjustment
     if the first is below its probability, due at the second times
     ``adjust_window``; then :data:`SLIP_GRASPS` uniform doubles, grasp k
-    slipping if the k-th is below ``slip_probability``. (Each kind's draws
+    slipping if the k-th is below ``slip_probability``; then one uniform
+    double per touch, the touch held back when told (``FaceTouch.held_back``)
+    unless it is below ``kept_when_told``. (Each kind's draws
     come after the earlier kinds', so adding a kind changes none of them.)
     """
     seed = check_count("seed", seed, 0, 2**63 - 1)
@@ -270,6 +287,8 @@ def draw_item_behaviour(seed: int, item: str, rates: BehaviourRates) -> ItemBeha
             adjustments = (when * rates.adjust_window,)
     slips = tuple(k for k, u in enumerate(rng.random(SLIP_GRASPS))
                   if u < rates.slip_probability[item])
+    kept = rng.random(len(touches)) < rates.kept_when_told
+    touches = [replace(t, held_back=not k) for t, k in zip(touches, kept, strict=True)]
     return ItemBehaviour(technique, tuple(touches), adjustments, slips)
 
 
@@ -305,7 +324,8 @@ def behaviour_for_study(behaviour: Behaviour, mode: str,
 def behaviour_to_json(behaviour: Behaviour) -> dict:
     """The behaviour as a JSON object (files' subject headers)."""
     return {item: {"technique": b.technique,
-                   "face_touches": [[t.time, t.region, t.side] for t in b.face_touches],
+                   "face_touches": [[t.time, t.region, t.side, t.held_back]
+                                    for t in b.face_touches],
                    "adjustments": list(b.adjustments), "slips": list(b.slips)}
             for item, b in behaviour.items.items()}
 
@@ -331,10 +351,11 @@ def behaviour_from_json(obj: object, where: str) -> Behaviour:
             if not isinstance(adjustments, list) or not isinstance(slips, list):
                 raise InvalidValueError(f"behaviour.{item}.adjustments and .slips must be lists")
             touches = entry["face_touches"]
+            # [time, region, side] in files before the instruction's draw.
             if not isinstance(touches, list) or not all(
-                    isinstance(t, list) and len(t) == 3 for t in touches):
+                    isinstance(t, list) and len(t) in (3, 4) for t in touches):
                 raise InvalidValueError(f"behaviour.{item}.face_touches must be a list of "
-                                        "[time, region, side]")
+                                        "[time, region, side, held_back]")
             items[item] = ItemBehaviour(entry["technique"],
                                         tuple(FaceTouch(*t) for t in touches), tuple(adjustments),
                                         tuple(slips))

@@ -33,7 +33,8 @@ COLUMNS = ("kind", "item", "name", "value", "unit", "status", "source")
 KINDS = ("technique", "face_touch", "adjustment", "slip")
 STATUSES = ("measured", "derived", "assumption")
 _FACE_TOUCH_ROWS = {"rate": "per_hour", **dict.fromkeys(FACE_REGIONS, "fraction"),
-                    "left_hand": "fraction", "reach": "s", "dwell": "s", "back": "s"}
+                    "left_hand": "fraction", "reach": "s", "dwell": "s", "back": "s",
+                    "kept_when_told": "fraction"}
 _ADJUSTMENT_ROWS = {"window": "s", "reach": "s", "dwell": "s", "back": "s"}
 _SLIP_ROWS = {"probability": "probability", "pause": "s"}
 #: Fractions must sum to 1 within this.
@@ -58,6 +59,10 @@ class BehaviourRates:
         reach: A touch's reach to the face at nominal speed [s].
         dwell: The hand's rest at the face [s].
         back: The hand's way back [s].
+        kept_when_told: Fraction of the touches a person still makes when told
+            not to touch the face (the assisted trials' instruction); each
+            touch is held back with probability ``1 - kept_when_told``
+            (``doffsim.demo.behaviour``).
         adjust_probability: Item -> probability of one adjustment in its removal
             (items of ``doffsim.demo.adjustment.ADJUST_SITES``).
         adjust_window: An adjustment is due uniformly in the first this many
@@ -78,6 +83,7 @@ class BehaviourRates:
     reach: float
     dwell: float
     back: float
+    kept_when_told: float
     adjust_probability: Mapping[str, float]
     adjust_window: float
     adjust_reach: float
@@ -95,8 +101,8 @@ def load_behaviour_rates(path: str | os.PathLike[str] = ...) -> BehaviourRates:
     :data:`STATUSES`) and a non-empty source; technique rows name a scripted
     technique of a known item, every scripted technique has a row, and each
     item's probabilities (in [0, 1]) sum to 1; face-touch rows are exactly
-    ``rate`` [per_hour], the regions, ``left_hand`` [fraction] and the
-    durations ``reach``, ``dwell``, ``back`` [s], with finite values in range
+    ``rate`` [per_hour], the regions, ``left_hand`` and ``kept_when_told``
+    [fraction] and the durations ``reach``, ``dwell``, ``back`` [s], with finite values in range
     and the regions summing to 1; no row twice.
 
     Raises:
@@ -217,6 +223,7 @@ def load_behaviour_rates(path: str | os.PathLike[str] = ...) -> BehaviourRates:
         reach=touch["reach"],
         dwell=touch["dwell"],
         back=touch["back"],
+        kept_when_told=touch["kept_when_told"],
         adjust_probability=FrozenMap(adjust_probability),
         adjust_window=adjust["window"],
         adjust_reach=adjust["reach"],

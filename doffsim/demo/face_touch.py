@@ -92,6 +92,8 @@ class TouchRecord(NamedTuple):
         side: The hand that touched (``"left"``/``"right"``).
         reached: False for an attempt the item cut short on the arm's way
             out (the arm went back; the touch was tried again later).
+        held_back: Whether the person would hold it back when told not to
+            touch the face (:attr:`doffsim.demo.behaviour.FaceTouch.held_back`).
     """
 
     start: float
@@ -99,6 +101,7 @@ class TouchRecord(NamedTuple):
     region: str
     side: str
     reached: bool = True
+    held_back: bool = False
 
 
 def touch_point(model: mujoco.MjModel, data: mujoco.MjData, region: str, side: str) -> np.ndarray:

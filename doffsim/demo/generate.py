@@ -334,7 +334,8 @@ class _ScriptRunner:
         start = self.elapsed()
         done = self.excursions.run(side, way, TOUCH_LEGS, rates.reach, rates.dwell, rates.back,
                                    stop_on_item=True)
-        self.touches.append(TouchRecord(start, self.elapsed(), touch.region, side, reached=done))
+        self.touches.append(TouchRecord(start, self.elapsed(), touch.region, side, reached=done,
+                                        held_back=touch.held_back))
         return done
 
     def adjustment(self, task: str, way: tuple[np.ndarray, ...], rates: BehaviourRates) -> bool:

@@ -16,7 +16,8 @@ with ``allow_pickle=False``):
   - ``grasp_events``: list of ``{"time", "grasper", "site", "part", "action"}``;
   - ``technique``: the doffing technique (``""`` if unknown) and
     ``face_touches``: list of ``{"start", "end", "region", "side",
-    "reached"}``, ``adjustments``: list of ``{"start", "end", "site", "side",
+    "reached", "held_back"}`` (``held_back`` optional, false),
+    ``adjustments``: list of ``{"start", "end", "site", "side",
     "reached"}``, ``slips``: list of ``{"time", "side", "site"}`` (all
     optional: files before the behaviour model have none,
     read as ``""`` and none);
@@ -228,9 +229,11 @@ def _excursions(h: Header, header: dict[str, Any], key: str, record_type: type) 
 
     Each object holds ``start`` and ``end`` (numbers), the target and
     ``side`` (strings) and ``reached`` (bool), named by ``record_type``'s
-    fields; types are checked here, values by the Demonstration.
+    fields, then any later (bool) field, its default where a file before it
+    has none (a touch's ``held_back``); types are checked here, values by the
+    Demonstration.
     """
-    start, end, target, side, reached = record_type._fields
+    start, end, target, side, reached, *later = record_type._fields
     records = []
     for i, obj in enumerate(h.get(header, key, list, key)):
         label = f"{key}[{i}]"
@@ -240,5 +243,7 @@ def _excursions(h: Header, header: dict[str, Any], key: str, record_type: type) 
                                    h.number(obj, end, f"{label}.{end}"),
                                    h.get(obj, target, str, f"{label}.{target}"),
                                    h.get(obj, side, str, f"{label}.{side}"),
-                                   h.get(obj, reached, bool, f"{label}.{reached}")))
+                                   h.get(obj, reached, bool, f"{label}.{reached}"),
+                                   *(h.get(obj, f, bool, f"{label}.{f}") if f in obj
+                                     else record_type._field_defaults[f] for f in later)))
     return records

@@ -396,21 +396,24 @@ def _records(field_name: str, records: object, record_type: type) -> list[tuple[
 
 def _excursions(field_name: str, records: object, times: np.ndarray, record_type: type,
                 target: str, choices: Sequence[str]) -> tuple:
-    """``records`` as ``record_type`` (start, end, target, side, reached) in time order.
+    """``records`` as ``record_type`` (start, end, target, side, reached, ...) in time order.
 
-    Face touches (:class:`TouchRecord`, the target a face region) and
-    adjustments (:class:`AdjustmentRecord`, an item's site): each within the
-    span, after the one before, its target among ``choices``.
+    Face touches (:class:`TouchRecord`, the target a face region, and
+    ``held_back``) and adjustments (:class:`AdjustmentRecord`, an item's
+    site): each within the span, after the one before, its target among
+    ``choices``; ``reached`` and any later field true or false.
 
     Raises:
         InvalidValueError: Naming ``field_name``, the record and the problem.
         UnknownNameError: For an unknown target or hand.
     """
     out = []
-    for k, (start, end, aim, side, reached) in _records(field_name, records, record_type):
-        if not isinstance(reached, (bool, np.bool_)):
-            raise InvalidValueError(f"{field_name}[{k}].reached must be true or false; "
-                                    f"got {reached!r}")
+    flag_names = record_type._fields[4:]  # reached, and held_back for a touch
+    for k, (start, end, aim, side, *flags) in _records(field_name, records, record_type):
+        for flag, value in zip(flag_names, flags, strict=True):
+            if not isinstance(value, (bool, np.bool_)):
+                raise InvalidValueError(f"{field_name}[{k}].{flag} must be true or false; "
+                                        f"got {value!r}")
         start = real_scalar(f"{field_name}[{k}].start", start, "a time [s]")
         end = real_scalar(f"{field_name}[{k}].end", end, "a time [s]")
         if not times[0] <= start <= end <= times[-1]:
@@ -422,7 +425,7 @@ def _excursions(field_name: str, records: object, times: np.ndarray, record_type
             raise unknown_name(f"{field_name}[{k}] hand", side, SIDES)
         if out and start < out[-1].end:
             raise InvalidValueError(f"{field_name}[{k}] starts before the one before it ends")
-        out.append(record_type(start, end, aim, side, bool(reached)))
+        out.append(record_type(start, end, aim, side, *(bool(v) for v in flags)))
     return tuple(out)
 
 

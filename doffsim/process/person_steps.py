@@ -59,6 +59,7 @@ class PersonSteps:
             grasp released by the end.
         demo_frames: How many of the frames are the demonstration's (the
             rest return to the waiting posture).
+        demo_end: The demonstration's time of the last of them [s, its clock].
     """
 
     times: np.ndarray
@@ -66,6 +67,7 @@ class PersonSteps:
     tie_releases: tuple[TieRelease, ...]
     events: tuple[GraspEvent, ...]
     demo_frames: int
+    demo_end: float = 0.0
 
     @property
     def duration(self) -> float:
@@ -129,4 +131,5 @@ def person_steps(demo: Demonstration, segment: Segment) -> PersonSteps | None:
         tie_releases=tuple(ties),
         events=tuple(events),
         demo_frames=last + 1,
+        demo_end=float(times[last]),
     )

@@ -130,7 +130,8 @@ def record_demonstration(path: Path, demo: Demonstration,
         # Habitual face touches (doffsim.demo.face_touch): when the hand left and came back.
         touch_t, touch_l = [], []
         for t in demo.face_touches:
-            what = f"{t.side} hand to the {t.region}" + ("" if t.reached else " (cut short)")
+            what = (f"{t.side} hand to the {t.region}" + ("" if t.reached else " (cut short)")
+                    + (" (held back when told)" if t.held_back else ""))
             touch_t += [t.start, t.end]
             touch_l += [f"face touch: {what}", f"face touch: {t.side} hand back"]
         markers["events/face_touches"] = (touch_t, touch_l)

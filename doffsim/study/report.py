@@ -144,8 +144,10 @@ def _techniques(rows: Sequence[StudyRow], tasks: Sequence[str]) -> list[str]:
            "over every subject of that technique, assisted over those whose assisted trial "
            "succeeded. Face touches: habitual touches executed in the unassisted "
            "demonstrations (total, and the demonstrations with at least one); an assisted "
-           "trial has only those its person's own steps replay (the coverall's unzipping): "
-           "touches are not drawn for the rest of an assisted trial yet. Adjustments: the "
+           "trial has only those its person's own steps replay (the coverall's unzipping), "
+           "less the ones the person holds back when told not to touch the face (the "
+           "thesis' instruction; ``kept_when_told`` in the file, an assumption): touches "
+           "are not drawn for the rest of an assisted trial yet. Adjustments: the "
            "goggles pushed up on the face in the unassisted demonstrations; slips: grips "
            "lost as the pull began and taken again.", "",
            "| item | technique | subjects | unassisted λ mean (std) | assisted λ mean (std) "

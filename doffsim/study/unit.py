@@ -14,15 +14,18 @@ the same span (:mod:`doffsim.study.scope`).
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import NamedTuple
 
 from doffsim.context import RunContext
 from doffsim.demo.generate import generate_demonstration
-from doffsim.demo.types import Demonstration
+from doffsim.demo.types import Demonstration, Subject
+from doffsim.errors import DoffsimError
 from doffsim.planner import PlannerSettings, plan_segment
-from doffsim.process.person_steps import PersonSteps
-from doffsim.process.processed import process_demonstration
+from doffsim.process.person_steps import PersonSteps, person_steps
+from doffsim.process.processed import ProcessedSegment, process_demonstration
+from doffsim.segment import segment_demonstration
 from doffsim.study.config import NO_SUPPORT, StudyConfig
 from doffsim.study.recordings import record_demonstration, record_execution, write_video
 from doffsim.study.rows import StudyRow, choose_assisted
@@ -54,13 +57,49 @@ def replayed_events(demo: Demonstration, steps: PersonSteps | None) -> EventCoun
     """The demonstration's events an assisted trial replays in the person's own steps.
 
     The own steps (the coverall's unzipping) are the demonstration's frames
-    replayed as servo targets, its events included; the rest of an assisted
-    trial simulates none yet, so a trial without own steps has None (not
+    replayed as servo targets, its events included but the face touches the
+    person held back when told not to touch the face
+    (:mod:`doffsim.process.person_steps`); the rest of an assisted trial
+    simulates none yet, so a trial without own steps has None (not
     simulated), not 0.
     """
     if steps is None:
         return None
-    return demonstration_events(demo, float(demo.times[steps.demo_frames - 1]))
+    return demonstration_events(demo, steps.demo_end)
+
+
+def told_person_steps(task: str, subject: Subject, demo: Demonstration,
+                      processed: ProcessedSegment,
+                      context: RunContext) -> tuple[PersonSteps | None, Demonstration, str]:
+    """The own steps of the assisted person, who was told not to touch the face.
+
+    The thesis told its assisted subjects so. Where the demonstration's own
+    steps hold a touch the subject holds back when told
+    (:attr:`doffsim.demo.behaviour.FaceTouch.held_back`), the subject's
+    demonstration is made again without those touches (the same script,
+    seed and other events, in the physics) and the own steps are cut from
+    it before the same phase; otherwise they are ``processed``'s.
+
+    Returns:
+        The steps, the demonstration they come from and a note (empty, or
+        why the steps are the demonstration's own: the told one failed or
+        lost the phase).
+    """
+    steps = processed.person_steps
+    if steps is None or not any(t.held_back and t.start <= steps.demo_end
+                                for t in demo.face_touches):
+        return steps, demo, ""
+    told_subject = replace(subject, behaviour=subject.behaviour.told_not_to_touch())
+    try:
+        told = generate_demonstration(task, told_subject, context=context)
+    except DoffsimError as exc:
+        return steps, demo, f"own steps with the held-back touches: told demonstration: {exc}"
+    segments = segment_demonstration(told)
+    here = processed.segment
+    if not segments or (segments[0].part, segments[0].graspers) != (here.part, here.graspers):
+        return steps, demo, ("own steps with the held-back touches: told demonstration lost "
+                             "the phase")
+    return person_steps(told, segments[0]), told, ""
 
 
 def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None,
@@ -95,7 +134,13 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
                                style_noise=True, eps_d=config.eps_d, eps_e=config.eps_e,
                                grid=config.grid())
     processed = process_demonstration(demo, context=context)
-    replayed = replayed_events(demo, processed[0].person_steps if processed else None)
+    told_note = ""
+    if processed:  # the assisted person's own steps, told not to touch the face
+        steps, told, told_note = told_person_steps(task, subject, demo, processed[0], context)
+        processed = (replace(processed[0], person_steps=steps), *processed[1:])
+        replayed = replayed_events(told, steps)
+    else:
+        replayed = None
     replayed_counts = dict.fromkeys(EventCounts._fields) if replayed is None else (
         replayed._asdict())
     best: dict[str, tuple] = {}
@@ -113,6 +158,8 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
         if len(processed) > 1:
             for v in variants:
                 notes[v] = (notes.get(v, "") + f" planned segment 0 of {len(processed)}").strip()
+        for v in variants if told_note else ():
+            notes[v] = f"{notes.get(v, '')} {told_note}".strip()
     if recordings is not None:
         record_demonstration(recordings / f"{task}__{name}__unassisted.rrd", demo, processed,
                              config.eps_d, context)
