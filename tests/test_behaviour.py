@@ -294,8 +294,8 @@ def test_demonstration_files_keep_technique_touches_and_the_subjects_behaviour(t
 def test_an_unknown_technique_names_the_valid_ones():
     with pytest.raises(UnknownNameError, match="cdc, front_grab"):
         generate_demonstration("goggles", subject_from_name("p50-male"), technique="backflip")
-    with pytest.raises(UnknownNameError, match="cdc, waist"):
-        script_for("apron", "over_head")
+    with pytest.raises(UnknownNameError, match="cdc, over_head, waist"):
+        script_for("apron", "outside_roll")
 
 
 def test_the_recording_marks_each_face_touch(tmp_path):

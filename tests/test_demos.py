@@ -105,6 +105,32 @@ def test_coverall_is_unzipped_then_lifted_off_by_both_lapels(demo):
     assert zipper < start < min(seams) and max(seams) < end  # the seams give while both hold it
 
 
+def test_the_apron_neck_loop_is_torn_or_lifted_over_the_face(demo):
+    """cdc: the pull tears the loop; over_head: it leaves the neck as the lift begins.
+
+    The removal phase (pinch to the first tie's release) spans at least three frames.
+
+    Both pinch the bib below the loop's ends. Lifted, the ends rise past the
+    eyes (the bib's front passes the face); torn, they stay below the chin.
+    """
+    if demo.task != "apron" or demo.technique == "waist":
+        pytest.skip("the apron's neck-loop techniques")
+    (phase,) = segment_demonstration(demo)
+    assert set(phase.sites) == {"pinch_left", "pinch_right"}
+    loop = int(np.argmax(demo.ppe_state["tie_released:neck_loop"]))
+    waist = int(np.argmax(demo.ppe_state["tie_released:waist_tie"]))
+    assert phase.start_index < loop <= waist
+    a = demo.subject.anthropometry
+    bib = demo.part_poses[phase.frames, demo.part_names.index("apron"), 2, 3]
+    rise = bib.max() - bib[0]  # the bib's top edge [m]
+    if demo.technique == "over_head":
+        # The event lets it go before the lift (the tie holds while the fingers close).
+        assert phase.start_index + 3 <= loop and bib[loop - phase.start_index] - bib[0] < 0.01
+        assert bib.max() > a.stature - a.vertex_to_eye  # [m]: past the eyes
+    else:
+        assert rise < 0.05  # [m]: pulled forward and down, never up to the face
+
+
 def test_items_off_over_the_head_change_once_lifted_over_it(demo):
     """The hood's and coverall's removal ends when they have cleared the head, not before.
 

@@ -279,3 +279,27 @@ def test_the_wearers_pinch_sites_lie_below_the_neck_loops_ends(worn):
         p, n = (R.T @ data.site_xpos[sites[s]] for s in (pinch, neck))
         assert 0.02 < n[2] - p[2] < 0.15  # [m] below the loop's end
         assert side * p[1] > 0.03  # on the hand's own side of the chest
+
+
+def test_lifting_the_neck_loop_needs_both_ends_held_and_lets_only_the_loop_go(worn):
+    """The over_head technique's event: the loop leaves the neck, the waist tie holds on."""
+    from types import SimpleNamespace
+
+    from doffsim.errors import InvalidValueError
+    from doffsim.ppe.apron import BIB, lift_neck_loop
+    from doffsim.scene.grasp import weld_name
+
+    model, handle, data = _fresh(worn)
+    ties = handle.ppe_item.ties
+    with pytest.raises(InvalidValueError, match="neither hand"):
+        lift_neck_loop(model, data, handle)
+    data.eq_active[model.equality(weld_name("human/left", f"ppe/{BIB}")).id] = 1
+    with pytest.raises(InvalidValueError, match="held by: left"):
+        lift_neck_loop(model, data, handle)
+    data.eq_active[model.equality(weld_name("human/right", f"ppe/{BIB}")).id] = 1
+    assert data.eq_active[ties[NECK_LOOP]] and data.eq_active[ties[WAIST_TIE]]
+    assert lift_neck_loop(model, data, handle) == [NECK_LOOP]
+    assert not data.eq_active[ties[NECK_LOOP]] and data.eq_active[ties[WAIST_TIE]]
+    assert lift_neck_loop(model, data, handle) == []  # already off the neck
+    with pytest.raises(InvalidValueError, match="does not wear an apron"):
+        lift_neck_loop(model, data, SimpleNamespace(ppe_item=None, ppe="goggles"))

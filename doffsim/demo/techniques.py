@@ -9,8 +9,7 @@ at its front and pulled over the face).
 The hood's guideline technique is ``crown`` (the thesis' unassisted grip).
 The rigid coverall cannot be peeled (``doffsim.demo.scripts.coverall``
 measures why): its only technique is today's script, named for what it
-does (``over_head``). The apron's ``over_head`` (the neck loop lifted over
-the head) is not scripted. A ``clean`` subject uses the first technique of
+does (``over_head``). A ``clean`` subject uses the first technique of
 each item (:data:`CLEAN_TECHNIQUES`).
 """
 
@@ -26,7 +25,7 @@ from doffsim.validation import FrozenMap
 TECHNIQUES: Mapping[str, tuple[str, ...]] = FrozenMap({
     "goggles": ("cdc", "front_grab"),
     "faceshield": ("cdc", "front_grab"),
-    "apron": ("cdc", "waist"),
+    "apron": ("cdc", "waist", "over_head"),
     "hood": ("crown", "fringe"),
     "coverall": ("over_head",),
 })

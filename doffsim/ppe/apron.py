@@ -20,6 +20,11 @@ Ties (``connect`` equalities released by ``doffsim.ppe.ties.TieMonitor``):
 ``neck_loop`` from the bib to the back of the neck at the cervicale (the
 loop over the neck) and ``waist_tie`` from the middle panel to the back of
 the waist. Both are pulled forward when the front of the apron is pulled.
+The named event :func:`lift_neck_loop` lets the neck loop go as the wearer
+lifts it over the head by its ends (the ``over_head`` technique); the loop
+itself is not a body (the drawn one hugs the neck, 0.33-0.40 m around,
+shorter than a real loop, which passes over the head when the apron is put
+on).
 
 Grasp sites (z axis into the sheet, from the front): ``neck_left`` and
 ``neck_right`` near the bib's top corners (where two grippers hold the bib
@@ -64,11 +69,13 @@ import mujoco
 import numpy as np
 import trimesh
 
-from doffsim.errors import ModelError
+from doffsim.errors import InvalidValueError, ModelError
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.ppe.fitting import HumanSurface
 from doffsim.ppe.item import PpeClasses, PpeDesign, Tie, new_item_spec, pose
 from doffsim.ppe.meshes import MeshPart, add_mesh_part, decompose
+from doffsim.scene.grasp import held_by
+from doffsim.scene.names import PPE_PREFIX
 from doffsim.validation import FrozenMap
 
 NAME = "apron"
@@ -802,3 +809,38 @@ def _add_ties_drawn(bib, middle, classes: PpeClasses, fit: _Fit) -> None:
         loop = knot + np.array([-0.01, 0.03 * sign, 0.02])
         _add_strap(middle, classes, list(_in(fit.middle, [edge, *sides, knot, bow])))
         _add_strap(middle, classes, list(_in(fit.middle, [knot, loop])))
+
+
+def lift_neck_loop(model: mujoco.MjModel, data: mujoco.MjData, handle) -> list[str]:
+    """The neck loop lifted off the neck by its ends (the named event of ``over_head``).
+
+    The loop is a strip of film around the back of the neck, modelled as the
+    ``neck_loop`` tie (a connect at the back of the neck that breaks under
+    a sharp pull: the CDC's tear). Lifted by both ends instead, it slides up
+    the back of the head and over it (DOFFING_PROTOCOLS.md: "or lift it over
+    the head"): the strip holds nothing once it leaves the neck, so the tie
+    lets go here, as the hands begin to lift; what the strip's passage over
+    the hair would add (a drag of a few newtons) is not simulated.
+
+    Returns:
+        The ties released (``[]`` if the loop was already off).
+
+    Raises:
+        InvalidValueError: If the scene wears no apron, or the two hands do
+            not both hold the bib (the loop's ends).
+    """
+    item = handle.ppe_item
+    if item is None or item.name != NAME:
+        raise InvalidValueError(
+            f"the scene does not wear an {NAME} (ppe={handle.ppe!r}); build it with ppe='{NAME}'")
+    holding = [side for side in ("left", "right")
+               if f"{PPE_PREFIX}{BIB}" in held_by(data, f"human/{side}")]
+    if len(holding) != 2:
+        raise InvalidValueError(
+            f"the neck loop is lifted by both its ends: both hands must hold the bib "
+            f"(held by: {', '.join(holding) or 'neither hand'})")
+    eq = item.ties[NECK_LOOP]
+    if not data.eq_active[eq]:
+        return []
+    data.eq_active[eq] = 0
+    return [NECK_LOOP]

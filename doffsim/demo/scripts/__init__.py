@@ -10,7 +10,7 @@ those of :data:`doffsim.demo.techniques.TECHNIQUES`.
 
 from __future__ import annotations
 
-from doffsim.demo.scripts.apron import apron, apron_cdc
+from doffsim.demo.scripts.apron import apron, apron_cdc, apron_over_head
 from doffsim.demo.scripts.coverall import coverall
 from doffsim.demo.scripts.eyewear import (
     faceshield,
@@ -28,7 +28,7 @@ from doffsim.validation import FrozenMap
 TECHNIQUE_SCRIPTS = FrozenMap({
     "goggles": FrozenMap({"cdc": goggles, "front_grab": goggles_front_grab}),
     "faceshield": FrozenMap({"cdc": faceshield, "front_grab": faceshield_front_grab}),
-    "apron": FrozenMap({"cdc": apron_cdc, "waist": apron}),
+    "apron": FrozenMap({"cdc": apron_cdc, "waist": apron, "over_head": apron_over_head}),
     "hood": FrozenMap({"crown": hood_crown, "fringe": hood}),
     "coverall": FrozenMap({"over_head": coverall}),
 })

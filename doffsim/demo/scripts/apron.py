@@ -1,4 +1,4 @@
-"""The apron's unassisted scripts: the neck loop pinched and broken (CDC), or taken at the waist."""
+"""The apron's unassisted scripts: the neck loop torn (CDC) or lifted over the head; the waist."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from doffsim.demo.scripts.common import (
     toward_bin,
     turn_back_and_rest,
 )
-from doffsim.demo.steps import Grasp, Move, Release, Step, Wait, at_site
+from doffsim.demo.steps import Event, Grasp, Move, Release, Step, Wait, at_site
 from doffsim.ppe.apron import PINCH_SITES
 
 #: Apron (doffsim choices, in the ranges of DOFFING_PROTOCOLS.md): the trunk
@@ -140,24 +140,8 @@ APRON_ROLL_DOWN = (0.10, 0.0, -0.25)
 APRON_AWAY = (0.15, 0.0, -0.10)
 
 
-def apron_cdc() -> tuple[Step, ...]:
-    """Apron, the CDC's way: both hands pinch the neck loop near the shoulders and tear it.
-
-    The model changes it took (``doffsim.ppe.apron``): the panels let the
-    person's forearms through (``ARM_BODIES``: a film gives way around a
-    forearm; a forearm laid on the rigid bib broke both ties before any
-    grasp), and the pinch sites below the loop's ends (``PINCH_SITES``: the
-    arm reaches no higher for every body).
-
-    1. Lean forward (the apron hangs away). 2. Arms out to the sides, then
-    both hands pinch the bib below the neck loop's ends. 3. A sharp pull
-    forward tears the neck loop; pulled on down, the bib folds forward and
-    the waist tie gives. 4. Held away from the body (rigid panels fold about
-    their hinges; they cannot be rolled). 5. Turn to the bin, hold it over
-    it, lower it in and tip it away from the body, let go. 6. Arms out of
-    its way and a step back; turn back, arms down.
-    """
-    sites = {"left": PINCH_SITES[0], "right": PINCH_SITES[1]}
+def _pinch_the_neck_loop(sites: dict[str, str]) -> tuple[Step, ...]:
+    """The start of both neck-loop techniques: lean, arms out, both hands pinch the bib."""
     return (
         Move({}, {"lumbar_flexion": APRON_LEAN}, 1.0, "lean forward"),
         Move({}, APRON_ARMS_OUT, 0.6, "arms out to the sides, clear of the apron"),
@@ -178,8 +162,87 @@ def apron_cdc() -> tuple[Step, ...]:
         ),
         Grasp("left", sites["left"], pinch=True),
         Grasp("right", sites["right"], pinch=True),
+    )
+
+
+def apron_cdc() -> tuple[Step, ...]:
+    """Apron, the CDC's way: both hands pinch the neck loop near the shoulders and tear it.
+
+    The model changes it took (``doffsim.ppe.apron``): the panels let the
+    person's forearms through (``ARM_BODIES``: a film gives way around a
+    forearm; a forearm laid on the rigid bib broke both ties before any
+    grasp), and the pinch sites below the loop's ends (``PINCH_SITES``: the
+    arm reaches no higher for every body).
+
+    1. Lean forward (the apron hangs away). 2. Arms out to the sides, then
+    both hands pinch the bib below the neck loop's ends. 3. A sharp pull
+    forward tears the neck loop; pulled on down, the bib folds forward and
+    the waist tie gives. 4. Held away from the body (rigid panels fold about
+    their hinges; they cannot be rolled). 5. Turn to the bin, hold it over
+    it, lower it in and tip it away from the body, let go. 6. Arms out of
+    its way and a step back; turn back, arms down.
+    """
+    sites = {"left": PINCH_SITES[0], "right": PINCH_SITES[1]}
+    return (
+        *_pinch_the_neck_loop(sites),
         Move(held(sites, APRON_TEAR, "torso"), {}, 0.6, "a sharp pull forward: the loop tears"),
         Move(held(sites, APRON_ROLL_DOWN, "torso"), {}, 0.8, "on down: the waist tie gives"),
+        Move(held(sites, APRON_AWAY, "torso"), {}, 0.8, "forward, away from the body"),
+        *_into_the_bin(sites),
+    )
+
+
+#: The neck loop's named event (``doffsim.ppe.apron.lift_neck_loop``).
+LIFT_NECK_LOOP = "doffsim.ppe.apron.lift_neck_loop"
+#: Over the head (DOFFING_PROTOCOLS.md, apron step 2: "or lift it over the
+#: head"): the fingers close on the loop (0.1 s: the loop leaves the neck
+#: after it, so that the removal phase the planners see, from the pinch to
+#: the first change of the apron's state, thesis eq. 6.1, spans more than
+#: two frames), then the pinched ends are sent 0.15 m up, the trunk straightening to
+#: 10 deg, then 0.30 m on up with the head bowed 20 deg: the arm reaches no
+#: higher than the forehead or crown (measured: the ends rise to 1.51, 1.65
+#: and 1.76 m, for statures of 1.52, 1.76 and 1.87 m, p5 female to p95 male).
+#: Then forward and down in front of the face and the chest, ending where the
+#: CDC technique's hands end (0.45 m ahead of and 0.40 m below the pinch,
+#: torso axes). The waist tie gives 0.2-0.3 s into the lift: a rigid bib
+#: cannot rise to the face while the middle panel is tied at the waist
+#: [m, rad].
+OVER_HEAD_LEAN = deg(10)
+OVER_HEAD_LIFT = (0.05, 0.0, 0.15)
+OVER_HEAD_UP = (0.10, 0.0, 0.30)
+OVER_HEAD_BOW = deg(20)
+OVER_HEAD_FORWARD = (0.10, 0.0, -0.10)
+OVER_HEAD_DOWN = (0.05, 0.0, -0.65)
+
+
+def apron_over_head() -> tuple[Step, ...]:
+    """Apron, a deviation: the neck loop pinched near the shoulders and lifted over the head.
+
+    DOFFING_PROTOCOLS.md gives it as the alternative to tearing the loop;
+    it takes the hands (and the bib's contaminated front) up past the face.
+    The loop leaves the neck by the named event
+    ``doffsim.ppe.apron.lift_neck_loop`` as the lift begins (a strip lifted
+    by both ends holds nothing once off the neck).
+
+    1.-2. As :func:`apron_cdc`: lean forward, arms out, pinch the bib below
+    the loop's ends, the fingers close on it. 3. The loop is lifted up the back of the neck and over
+    the head (the pinch lets the bib turn in the fingers), brought forward
+    and down in front of the face and chest. 4.-6. As :func:`apron_cdc`:
+    away from the body, into the bin, step back, turn back.
+    """
+    sites = {"left": PINCH_SITES[0], "right": PINCH_SITES[1]}
+    return (
+        *_pinch_the_neck_loop(sites),
+        Wait(0.1, "the fingers close on the loop"),
+        Event(LIFT_NECK_LOOP, {}, "the loop leaves the neck"),
+        Move(held(sites, OVER_HEAD_LIFT, "torso"), {"lumbar_flexion": OVER_HEAD_LEAN}, 0.8,
+             "lift the loop up the back of the neck"),
+        Move(held(sites, OVER_HEAD_UP, "torso"), {"neck_flexion": OVER_HEAD_BOW}, 1.0,
+             "up over the head, head bowed"),
+        Move(held(sites, OVER_HEAD_FORWARD, "torso"), {"neck_flexion": 0.0}, 0.8,
+             "forward, in front of the face"),
+        Move(held(sites, OVER_HEAD_DOWN, "torso"), {"lumbar_flexion": APRON_LEAN}, 1.2,
+             "down in front of the chest"),
         Move(held(sites, APRON_AWAY, "torso"), {}, 0.8, "forward, away from the body"),
         *_into_the_bin(sites),
     )
