@@ -76,8 +76,8 @@ def _write(tmp_path, rows):
     (lambda rows: [rows[0].rsplit(",", 1)[0] + ","], "source"),
     (lambda rows: [r for r in rows if not r.startswith("adjustment,*,window")], "window"),
     (lambda rows: [r for r in rows if not r.startswith("slip,*,pause")], "pause"),
-    (lambda rows: [r.replace("adjustment,goggles,", "adjustment,hood,") for r in rows],
-     "hood/probability"),
+    (lambda rows: [r.replace("adjustment,goggles,", "adjustment,faceshield,") for r in rows],
+     "faceshield/probability"),
 ])
 def test_a_bad_rates_file_is_refused_naming_the_problem(tmp_path, rows, match):
     with pytest.raises(DoffsimError, match=match):
@@ -385,7 +385,25 @@ def test_an_adjustment_pushes_the_goggles_up_and_leaves_the_grasps_alone():
         (e.grasper, e.site, e.action) for e in clean.grasp_events]
     np.testing.assert_array_equal(demo.human_qpos[:first], clean.human_qpos[:first])
     with pytest.raises(InvalidValueError, match="no adjustment"):
-        run_script("hood", subject, script_for("hood"), adjustments=(0.5,))
+        run_script("faceshield", subject, script_for("faceshield"), adjustments=(0.5,))
+
+
+def test_an_adjustment_straightens_the_hood_by_its_fringe_and_leaves_it_on():
+    """The right hand presses the worn hood's fringe down by contact, no grasp event."""
+    subject = subject_from_name("p95-male")
+    clean = run_script("hood", subject, script_for("hood", "fringe"))
+    demo = run_script("hood", subject, script_for("hood", "fringe"), adjustments=(0.5,))
+    (done,) = demo.adjustments
+    assert done.reached and done.site == "fringe_right" and done.side == "right"
+    first, last = np.searchsorted(demo.times, [done.start, done.end])
+    hood = demo.part_names.index("hood")
+    moved = demo.part_poses[first:last + 1, hood, :3, 3] - demo.part_poses[first, hood, :3, 3]
+    assert np.linalg.norm(moved, axis=1).max() > 0.005  # [m]: the contact moved it (the head
+    assert moved[:, 2].min() < -0.001  # holds it up: it sinks a little and shifts back)
+    assert demo.ppe_state["on_body"][last] and not demo.ppe_state["on_body"][-1]
+    assert [(e.grasper, e.site, e.action) for e in demo.grasp_events] == [
+        (e.grasper, e.site, e.action) for e in clean.grasp_events]
+    np.testing.assert_array_equal(demo.human_qpos[:first], clean.human_qpos[:first])
 
 
 def test_adjustments_are_drawn_with_the_files_probability(rates):
@@ -395,7 +413,8 @@ def test_adjustments_are_drawn_with_the_files_probability(rates):
     share = sum(bool(d) for d in drawn) / n
     assert abs(share - p) <= 4.0 * math.sqrt(p * (1 - p) / n)
     assert all(0.0 <= t <= rates.adjust_window for d in drawn for t in d)
-    assert all(not draw_item_behaviour(seed, "hood", rates).adjustments for seed in range(50))
+    assert all(not draw_item_behaviour(seed, "faceshield", rates).adjustments
+               for seed in range(50))
 
 
 @pytest.mark.parametrize(("task", "technique", "slip"),

@@ -2,16 +2,16 @@
 
 People adjust their PPE while they doff (a commonly listed doffing error,
 ``BEHAVIOUR_DATA.md``: "adjusting an item during removal"): they push the
-goggles up on the nose. An
+goggles up on the nose and straighten the hood. An
 adjustment (due at a time drawn in ``doffsim.demo.behaviour``) is carried out
 by the script runner like a face touch (``doffsim.demo.excursion``): at the
 first step boundary after it is due where its hand is free and the item is
 still worn, the hand goes by the via posture to :data:`TOUCH_OFF` in front of
 the item's site, onto it (the palm on the item, as the scripts' grasps
-approach), pushes it :data:`ADJUST_PUSH` up (the head's z axis: the contact
-carries the item with the hand), rests, and goes back the same way. No grasp
-is made: the item moves only by the contact, and the demonstration's grasp
-events are unchanged.
+approach), pushes it :data:`ADJUST_PUSHES` along the head's z axis (the
+contact carries the item with the hand), rests, and goes back the same way.
+No grasp is made: the item moves only by the contact, and the
+demonstration's grasp events are unchanged.
 
 A slip (its grasps drawn in ``doffsim.demo.behaviour``) happens as a script's
 new grasp is made: the part slips out of the fingers in the first control
@@ -20,14 +20,16 @@ period of the pull (the grasp is released and recorded so, shorter than
 waits, then reaches for the site again with the script's corrections and
 takes it (:class:`SlipRecord`).
 
-Only the goggles have an adjustment. The face shield's (its lower edge
-pushed up 1.5 cm at ``visor_edge``) knocked the rigid shield off its
-forehead pads for 4 of 6 demonstrations (p5 female and p50 male, both
-techniques; measured), where a real shield's elastic would hold it; the
-apron, hood and coverall have no site a hand pushes them by (straightening
-the hood needs a grip, i.e. a grasp event the planners would take for a
-manipulation: pushed up by its ``crown_right`` pinch site instead, the
-rigid hood was knocked off the head and fell 0.72 m, p50 male, measured).
+The goggles are pushed up by their frame; the hood is straightened by the
+front of its fringe on the right, pressed down (a hood settled back onto the
+head). Measured, the ways the hood could not take: pushed up by its
+``crown_right`` pinch site, the rigid hood was knocked off the head and fell
+0.72 m (p50 male); pressed down there, the arm's way was never clear of the
+worn hood before its removal (p5 female to p95 male, both techniques). The
+face shield has none: its lower edge pushed up 1.5 cm at ``visor_edge``
+knocked the rigid shield off its forehead pads for 4 of 6 demonstrations (p5
+female and p50 male, both techniques), where a real shield's elastic would
+hold it. The apron and coverall have no site a hand pushes them by.
 """
 
 from __future__ import annotations
@@ -38,11 +40,12 @@ from doffsim.validation import FrozenMap
 
 #: Item -> (hand, site) of its adjustment: the goggles' frame on the
 #: wearer's right (the site the set-up step's hand holds,
-#: ``doffsim.scene.tasks.SETUP_GRIPS``).
-ADJUST_SITES = FrozenMap({"goggles": ("right", "frame_side")})
-#: How far the hand pushes the item up [m] (a doffsim choice: a nudge of the
-#: goggles up the nose, the visor lifted off the chin).
-ADJUST_PUSH = 0.015
+#: ``doffsim.scene.tasks.SETUP_GRIPS``); the hood's fringe on the right.
+ADJUST_SITES = FrozenMap({"goggles": ("right", "frame_side"), "hood": ("right", "fringe_right")})
+#: Item -> how far the hand pushes it along the head's z axis [m], + up (a
+#: doffsim choice: a nudge of the goggles up the nose; the hood's fringe
+#: pressed down as much).
+ADJUST_PUSHES = FrozenMap({"goggles": 0.015, "hood": -0.015})
 #: The palm comes to this far short of the site along its approach axis [m]
 #: (the scripts' grasps take the site 1 cm short of it).
 ADJUST_SHORT = 0.01

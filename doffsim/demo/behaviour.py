@@ -10,9 +10,9 @@ and checks it;
 * face touches per item as a Poisson process of the file's hourly rate over
   :data:`TOUCH_HORIZON` seconds of the item's demonstration, each touch's
   face region and hand drawn with the file's fractions;
-* for the goggles, at most one adjustment (the item
-  pushed up on the face, ``doffsim.demo.adjustment``), with the file's
-  probability, due at a uniform time in the file's window;
+* for the goggles and the hood, at most one adjustment (the goggles pushed
+  up on the face, the hood straightened, ``doffsim.demo.adjustment``), with
+  the file's probability, due at a uniform time in the file's window;
 * slips: each of the script's first grasps slips with the file's probability;
 * which face touches the person holds back when told not to touch the face
   (the assisted trials), each with probability ``1 - kept_when_told``.

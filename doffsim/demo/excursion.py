@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from doffsim.demo.adjustment import ADJUST_PUSH, ADJUST_SHORT, ADJUST_SITES
+from doffsim.demo.adjustment import ADJUST_PUSHES, ADJUST_SHORT, ADJUST_SITES
 from doffsim.demo.behaviour import FaceTouch
 from doffsim.demo.face_touch import (
     APPROACH_CHECKED,
@@ -128,7 +128,7 @@ class Excursions:
         return tuple(way) if self._clear(side, way) else None
 
     def plan_adjustment(self, task: str) -> tuple[np.ndarray, ...] | None:
-        """An adjustment's way (via, off the item, on it, pushed up), or None if not clear."""
+        """An adjustment's way (via, off the item, on it, pushed), or None if not clear."""
         r = self.runner
         side, name = ADJUST_SITES[task]
         site = r.model.site(PPE_PREFIX + name).id
@@ -139,7 +139,7 @@ class Excursions:
         arm, q_via, seed = self._start(side)
         way = [q_via]
         for point in (on_item - TOUCH_OFF * R_site[:, 2], on_item,
-                      on_item + ADJUST_PUSH * head[:, 2]):
+                      on_item + ADJUST_PUSHES[task] * head[:, 2]):
             q = self._solve(side, point, seed, q_via, rotation)
             way.append(np.where(arm, q, r.q_target))
             seed = q

@@ -148,7 +148,8 @@ def _techniques(rows: Sequence[StudyRow], tasks: Sequence[str]) -> list[str]:
            "less the ones the person holds back when told not to touch the face (the "
            "thesis' instruction; ``kept_when_told`` in the file, an assumption): touches "
            "are not drawn for the rest of an assisted trial yet. Adjustments: the "
-           "goggles pushed up on the face in the unassisted demonstrations; slips: grips "
+           "goggles pushed up on the face or the hood straightened in the unassisted "
+           "demonstrations; slips: grips "
            "lost as the pull began and taken again.", "",
            "| item | technique | subjects | unassisted λ mean (std) | assisted λ mean (std) "
            "| n assisted | face touches | demonstrations touched | adjustments | slips |",
