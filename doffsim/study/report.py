@@ -7,8 +7,10 @@ standard deviation and number of outliers (beyond 1.5 IQR from the
 quartiles) of λ and of E_REBA (and E_RULA) over the subjects whose assisted
 trial succeeded (a failed trial is counted in its own column, never as a
 score), the thesis' own numbers beside (Table 7.2 gives λ; E is only
-plotted in the thesis, Figure 7.3), and a paired Wilcoxon signed-rank test
-with its matched-pairs rank-biserial effect size r per item. Then λ once
+plotted in the thesis, Figure 7.3), and per item the paired statistics of
+:mod:`doffsim.study.statistics` (the mean difference with a bootstrap
+interval, the Wilcoxon signed-rank test with Holm's correction across the
+items, the matched-pairs rank-biserial effect size r with its interval). Then λ once
 more without the repeat (the first choice, where it succeeded), the
 success rates per condition, how well the person stood (the centre of
 mass over the feet), the techniques the subjects used with λ per technique
@@ -19,15 +21,16 @@ and the face touches, and how the variants fared.
 from __future__ import annotations
 
 import math
+import zlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from doffsim.metrics.balance import BALANCE_MARGIN
 from doffsim.paths import write_atomically, write_text_atomically
 from doffsim.study.rows import StudyRow, first_choice, read_scores
+from doffsim.study.statistics import compare_paired, holm
 
 #: Thesis Table 7.2: hands-to-face score λ, (mean, std, outliers) per item,
 #: unassisted and robot-assisted (ten human subjects, Kinect at 30 Hz).
@@ -53,23 +56,6 @@ def describe(values: Sequence[float]) -> tuple[float, float, int]:
     outliers = int(np.sum((v < q1 - 1.5 * iqr) | (v > q3 + 1.5 * iqr)))
     std = float(v.std(ddof=1)) if v.size > 1 else 0.0
     return float(v.mean()), std, outliers
-
-
-def paired_test(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, int]:
-    """Wilcoxon signed-rank p-value, rank-biserial r (positive: a > b) and pairs used.
-
-    Pairs with equal values carry no sign and are dropped (Wilcoxon's rule).
-    p is NaN when no pair differs.
-    """
-    d = np.asarray(a, float) - np.asarray(b, float)
-    d = d[d != 0]
-    if d.size == 0:
-        return math.nan, 0.0, 0
-    ranks = stats.rankdata(np.abs(d))
-    w_plus, w_minus = ranks[d > 0].sum(), ranks[d < 0].sum()
-    r = float((w_plus - w_minus) / (w_plus + w_minus))
-    p = float(stats.wilcoxon(d, zero_method="wilcox").pvalue)
-    return p, r, int(d.size)
 
 
 def first_choices(rows: Sequence[StudyRow]) -> list[StudyRow]:
@@ -116,24 +102,42 @@ def _rate(rows: Sequence[StudyRow], task: str, condition: str) -> str:
     return f"{sum(1 for r in trials if r.success)}/{len(trials)}" if trials else "–"
 
 
-def _comparison(rows: Sequence[StudyRow], tasks: Sequence[str], metric: str) -> list[str]:
-    """One metric's table: unassisted vs assisted over the successful assisted trials."""
+def _comparison(rows: Sequence[StudyRow], tasks: Sequence[str], metric: str,
+                seed: int) -> list[str]:
+    """One metric's table: unassisted vs assisted over the successful assisted trials.
+
+    The paired statistics (:mod:`doffsim.study.statistics`): the mean
+    difference (unassisted - assisted) with its bootstrap 95 % interval, the
+    Wilcoxon p and its Holm correction across the table's items, and r with
+    its interval; each item's bootstrap is seeded from ``seed`` and the item.
+    """
     out = ["| item | n | unassisted mean | std | outliers | assisted mean | std | outliers "
            "| assisted failed | thesis unassisted mean (std) | thesis assisted mean (std) "
-           "| Wilcoxon p | r |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for task in tasks:
+           "| difference [95 % CI] | Wilcoxon p | Holm p | r [95 % CI] |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    compared = [compare_paired(*_pairs(rows, task, metric), seed=_item_seed(seed, task))
+                for task in tasks]
+    corrected = holm([c.p for c in compared])
+    for task, c, p_holm in zip(tasks, compared, corrected, strict=True):
         ua = describe(_values(rows, task, "unassisted", metric))
         aa = describe(_values(rows, task, "assisted", metric))
-        a, b = _pairs(rows, task, metric)
-        p, r, _ = paired_test(a, b)
         thesis = THESIS_LAMBDA.get(task) if metric == "hands_to_face" else None
         tu = f"{thesis[0][0]} ({thesis[0][1]})" if thesis else "figure only"
         ta = f"{thesis[1][0]} ({thesis[1][1]})" if thesis else "figure only"
-        out.append(f"| {task} | {len(a)} | {_fmt(ua[0])} | {_fmt(ua[1])} | {ua[2]} | "
+        out.append(f"| {task} | {c.n} | {_fmt(ua[0])} | {_fmt(ua[1])} | {ua[2]} | "
                    f"{_fmt(aa[0])} | {_fmt(aa[1])} | {aa[2]} | {_failed(rows, task)} | {tu} | "
-                   f"{ta} | {_fmt(p)} | {_fmt(r)} |")
+                   f"{ta} | {_fmt(c.mean_difference)} {_interval(c.difference_ci)} | "
+                   f"{_fmt(c.p)} | {_fmt(p_holm)} | {_fmt(c.r)} {_interval(c.r_ci)} |")
     return out
+
+
+def _item_seed(seed: int, task: str) -> int:
+    """The bootstrap seed of one item's comparison (the study's seed and the item)."""
+    return int(np.random.SeedSequence([seed, zlib.crc32(task.encode())]).generate_state(1)[0])
+
+
+def _interval(ci: tuple[float, float]) -> str:
+    return "[–]" if any(math.isnan(v) for v in ci) else f"[{_fmt(ci[0])}, {_fmt(ci[1])}]"
 
 
 def _techniques(rows: Sequence[StudyRow], tasks: Sequence[str]) -> list[str]:
@@ -179,8 +183,8 @@ def _fmt(x: float) -> str:
     return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.4g}"
 
 
-def table_markdown(rows: Sequence[StudyRow], tasks: Sequence[str]) -> str:
-    """The Markdown report (see the module docstring)."""
+def table_markdown(rows: Sequence[StudyRow], tasks: Sequence[str], seed: int = 0) -> str:
+    """The Markdown report (see the module docstring); ``seed``: the bootstraps' (the study's)."""
     out = ["# doffsim study: unassisted vs robot-assisted doffing", "",
            "Simulated subjects. Both conditions are scored over the same span: from the item "
            "worn to the item let go of in a bin, the person's own steps (the coverall's "
@@ -193,15 +197,18 @@ def table_markdown(rows: Sequence[StudyRow], tasks: Sequence[str]) -> str:
            "failed trial; n counts the subjects whose assisted trial succeeded, and a trial "
            "that failed both times is counted under 'assisted failed', never as a score. "
            "Thesis columns: Table 7.2 (ten people, Kinect). Outliers: beyond 1.5 IQR. "
-           "Wilcoxon: paired signed-rank test, unassisted vs assisted; r: matched-pairs "
-           "rank-biserial correlation (positive: unassisted higher).", ""]
+           "difference: mean of unassisted - assisted over the pairs, with its bootstrap "
+           "95 % interval (BCa, 9999 resamples of the pairs). Wilcoxon: paired "
+           "signed-rank test, unassisted vs assisted; Holm: its p corrected across the "
+           "table's items (Holm 1979); r: matched-pairs rank-biserial correlation "
+           "(positive: unassisted higher), with a bootstrap percentile 95 % interval.", ""]
     for metric, label in METRICS:
-        out += [f"## {label}", "", *_comparison(rows, tasks, metric), ""]
+        out += [f"## {label}", "", *_comparison(rows, tasks, metric, seed), ""]
     firsts = [r for r in rows if r.condition != "assisted"] + first_choices(rows)
     out += ["## λ without the repeat", "",
             "The variant tried first only, over the subjects where it succeeded (n); "
             "'assisted failed' counts the first trials that failed.", "",
-            *_comparison(firsts, tasks, "hands_to_face"), ""]
+            *_comparison(firsts, tasks, "hands_to_face", seed), ""]
     out += ["## Success", "",
             "Trials that took the item off into its bin without exceeding an ISO/TS 15066 "
             "limit, per condition; λ_setup: mean part of the assisted λ from the person's "
@@ -293,7 +300,7 @@ def write_report(out: Path, config) -> Mapping[str, Path]:
     rows = read_scores(out / "scores.csv")
     tasks = list(config.tasks)
     table = out / "table.md"
-    write_text_atomically(table, table_markdown(rows, tasks))
+    write_text_atomically(table, table_markdown(rows, tasks, config.seed))
     return {
         "table": table,
         "hands_to_face": box_plot(rows, tasks, "hands_to_face", METRICS[0][1],
