@@ -78,7 +78,7 @@ from doffsim.scene.build import Scene, build_scene, build_scene_spec
 from doffsim.scene.handle import SceneHandle
 from doffsim.segment import segment_demonstration
 from doffsim.stance import Stance
-from doffsim.study import StudyConfig, StudyRow, run_study
+from doffsim.study import PairedComparison, StudyConfig, StudyRow, compare_paired, run_study
 from doffsim.viz.render import render_image
 from doffsim.viz.video import demonstration_clip, execution_clip, write_side_by_side
 
@@ -100,6 +100,7 @@ __all__ = [
     "InvalidValueError",
     "ItemBehaviour",
     "ModelError",
+    "PairedComparison",
     "Plan",
     "PlannerSettings",
     "PostureExtractor",
@@ -132,6 +133,7 @@ __all__ = [
     "choose",
     "choose_plan",
     "closure_residual",
+    "compare_paired",
     "demonstration_clip",
     "draw_behaviour",
     "effort_from_trajectory",

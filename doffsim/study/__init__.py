@@ -14,20 +14,25 @@ One module per job: :mod:`~doffsim.study.config` (the parameters),
 :mod:`~doffsim.study.rows` (typed rows, unit files, ``scores.csv``),
 :mod:`~doffsim.study.run` (the units, locally or in processes; resuming),
 :mod:`~doffsim.study.report` (tables and box plots),
+:mod:`~doffsim.study.statistics` (the paired comparisons: intervals, Holm),
 :mod:`~doffsim.study.recordings` (Rerun recordings, videos).
 """
 
 from doffsim.study.config import StudyConfig
 from doffsim.study.rows import COLUMNS, CONDITIONS, StudyRow, choose_assisted, read_scores
 from doffsim.study.run import run_study
+from doffsim.study.statistics import PairedComparison, compare_paired, holm
 from doffsim.study.unit import run_unit
 
 __all__ = [
     "COLUMNS",
     "CONDITIONS",
+    "PairedComparison",
     "StudyConfig",
     "StudyRow",
     "choose_assisted",
+    "compare_paired",
+    "holm",
     "read_scores",
     "run_study",
     "run_unit",
