@@ -182,3 +182,16 @@ def test_anthropometry_passes_through():
     a = Anthropometry.from_percentile(5, "female")
     design = _badge(a)
     assert design.anchor == "torso" and design.ties[0].threshold == THRESHOLD
+
+
+def test_a_decomposition_writes_nothing_to_the_terminal(tmp_path, monkeypatch, capfd):
+    """A first run builds the hull cache without CoACD's own log over the progress bar."""
+    import trimesh
+
+    from doffsim.ppe.meshes import decompose
+
+    monkeypatch.setenv("DOFFSIM_CACHE", str(tmp_path))
+    part = decompose(trimesh.creation.annulus(0.05, 0.1, 0.05))
+    assert part.hulls and list((tmp_path / "hulls").glob("*.npz"))  # decomposed, not loaded
+    out, err = capfd.readouterr()
+    assert "CoACD" not in out + err and out == ""

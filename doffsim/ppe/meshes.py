@@ -22,6 +22,8 @@ from doffsim.paths import cache_dir
 
 log = logging.getLogger(__name__)
 
+#: CoACD's own log level while it decomposes (``coacd.set_log_level``).
+COACD_LOG_LEVEL = "error"
 #: coacd concavity threshold: smaller gives more, tighter hulls.
 COACD_THRESHOLD = 0.05
 COACD_SEED = 0
@@ -87,6 +89,9 @@ def decompose(mesh: trimesh.Trimesh, threshold: float = COACD_THRESHOLD) -> Mesh
         hulls = tuple((stored[f"v{i}"], stored[f"f{i}"]) for i in range(count))
     else:
         log.info("coacd: decomposing a %d-face mesh (cached afterwards)", len(mesh.faces))
+        # CoACD's own log (about 50 lines a mesh, straight to the terminal's stdout) would
+        # run over the study's progress bar: its errors only; doffsim logs the line above.
+        coacd.set_log_level(COACD_LOG_LEVEL)
         pieces = coacd.run_coacd(
             coacd.Mesh(mesh.vertices, mesh.faces), threshold=threshold, seed=COACD_SEED
         )
