@@ -48,6 +48,10 @@ def test_degenerate_comparisons_are_reported_not_raised():
     assert math.isnan(equal.p) and equal.r == 0.0 and equal.difference_ci == (0.0, 0.0)
     one = compare_paired([2.0], [1.0], seed=0)
     assert one.mean_difference == 1.0 and all(math.isnan(v) for v in one.difference_ci)
+    two = compare_paired([2.0, 0.5], [1.0, 1.0], seed=0)  # too few pairs for an interval
+    assert all(math.isnan(v) for v in two.difference_ci + two.r_ci)
+    few = compare_paired([1.0, 1.0, 3.0], [0.0, 0.0, 0.0], seed=0)  # two distinct values
+    assert few.difference_ci[0] <= few.mean_difference <= few.difference_ci[1]
     with pytest.raises(InvalidValueError, match="one length"):
         compare_paired([1.0, 2.0], [1.0], seed=0)
     with pytest.raises(InvalidValueError, match="finite"):

@@ -20,6 +20,7 @@ between the items. Every random draw comes from the seed given.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -33,6 +34,9 @@ from doffsim.validation import check_count
 BOOTSTRAP_RESAMPLES = 9999
 #: The intervals' confidence level.
 CONFIDENCE = 0.95
+#: Fewest pairs a bootstrap interval is given for (two pairs have three
+#: distinct resample means, and the expanded level of two is 1).
+MIN_PAIRS = 3
 
 
 @dataclass(frozen=True)
@@ -43,12 +47,12 @@ class PairedComparison:
         n: Pairs compared.
         mean_difference: Mean of ``a - b`` [the metric's unit]; NaN without pairs.
         difference_ci: Its bootstrap 95 % interval (low, high), expanded (see
-            the module docstring); NaN below two pairs, the mean itself where
-            every difference is the same.
+            the module docstring); NaN below :data:`MIN_PAIRS` pairs, the mean
+            itself where every difference is the same.
         p: Wilcoxon signed-rank p-value (two-sided); NaN when no pair differs.
         r: Matched-pairs rank-biserial correlation in [-1, 1] (0 when no pair
             differs, NaN without pairs).
-        r_ci: Its bootstrap percentile 95 % interval; NaN below two pairs.
+        r_ci: Its bootstrap percentile 95 % interval; NaN below :data:`MIN_PAIRS` pairs.
         pairs_used: Pairs with a difference (the Wilcoxon test's n).
     """
 
@@ -75,6 +79,26 @@ def rank_biserial(d: np.ndarray) -> np.ndarray:
     w_minus = np.sum(np.where(d < 0, ranks, 0.0), axis=-1)
     total = w_plus + w_minus
     return np.divide(w_plus - w_minus, total, out=np.zeros_like(total), where=total > 0)
+
+
+def _mean_interval(d: np.ndarray, n_resamples: int,
+                   rng: np.random.Generator) -> tuple[float, float]:
+    """The expanded BCa interval of the mean of ``d``; percentile where BCa is undefined.
+
+    BCa needs the jackknife's acceleration, which a sample with few distinct
+    values can leave undefined (scipy then warns and gives NaN): the
+    percentile interval at the same level stands in.
+    """
+    for method in ("BCa", "percentile"):
+        with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
+            warnings.simplefilter("always")
+            result = stats.bootstrap((d,), np.mean, n_resamples=n_resamples,
+                                     confidence_level=expanded_level(d.size), method=method,
+                                     random_state=rng)
+        ci = (float(result.confidence_interval.low), float(result.confidence_interval.high))
+        if not caught and all(math.isfinite(v) for v in ci):
+            return ci
+    return (math.nan, math.nan)
 
 
 def expanded_level(n: int, confidence: float = CONFIDENCE) -> float:
@@ -117,17 +141,11 @@ def compare_paired(a: Sequence[float], b: Sequence[float], seed: int,
     used = int(np.count_nonzero(d))
     p = float(stats.wilcoxon(d[d != 0], zero_method="wilcox").pvalue) if used else math.nan
     r = float(rank_biserial(d))
-    if n < 2:
+    if n < MIN_PAIRS:
         return PairedComparison(n, mean, nan2, p, r, nan2, used)
     rng = np.random.default_rng(seed)
-    if np.ptp(d) == 0.0:  # every resample is the same: the interval is the point
-        difference_ci = (mean, mean)
-    else:
-        result = stats.bootstrap((d,), np.mean, n_resamples=n_resamples,
-                                 confidence_level=expanded_level(n), method="BCa",
-                                 random_state=rng)
-        difference_ci = (float(result.confidence_interval.low),
-                         float(result.confidence_interval.high))
+    # Where every difference is the same, so is every resample: the interval is the point.
+    difference_ci = (mean, mean) if np.ptp(d) == 0.0 else _mean_interval(d, n_resamples, rng)
     # r over resampled pairs: its distribution is discrete, so percentile, not BCa.
     resampled = d[rng.integers(0, n, size=(n_resamples, n))]
     low, high = np.percentile(rank_biserial(resampled), [50 * (1 - CONFIDENCE),
