@@ -283,7 +283,7 @@ def test_the_wearers_pinch_sites_lie_below_the_neck_loops_ends(worn):
 
 def test_lifting_the_neck_loop_needs_both_ends_held_and_lets_only_the_loop_go(worn):
     """The over_head technique's event: the loop leaves the neck, the waist tie holds on."""
-    from types import SimpleNamespace
+    import dataclasses
 
     from doffsim.errors import InvalidValueError
     from doffsim.ppe.apron import BIB, lift_neck_loop
@@ -302,4 +302,4 @@ def test_lifting_the_neck_loop_needs_both_ends_held_and_lets_only_the_loop_go(wo
     assert not data.eq_active[ties[NECK_LOOP]] and data.eq_active[ties[WAIST_TIE]]
     assert lift_neck_loop(model, data, handle) == []  # already off the neck
     with pytest.raises(InvalidValueError, match="does not wear an apron"):
-        lift_neck_loop(model, data, SimpleNamespace(ppe_item=None, ppe="goggles"))
+        lift_neck_loop(model, data, dataclasses.replace(handle, ppe_item=None, ppe="goggles"))

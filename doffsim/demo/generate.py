@@ -303,15 +303,17 @@ class _ScriptRunner:
         palm's orientation out of the arm's reach), as many more with the hand
         turned as the arm allows.
         """
+        def reached() -> bool:
+            gap = np.linalg.norm(self.data.site_xpos[hand] - self.data.site_xpos[site])
+            return bool(gap <= GRASP_REACH)
+
         for face in (True, False):
             for _ in range(CORRECTIONS):
-                if np.linalg.norm(self.data.site_xpos[hand] - self.data.site_xpos[site]) <= (
-                        GRASP_REACH):
+                if reached():
                     return True
                 self._move(Move({side: at_site(name, face=face)}, {}, CORRECTION_SECONDS,
                                 "correct the reach"), noise=False)
-        return bool(np.linalg.norm(self.data.site_xpos[hand] - self.data.site_xpos[site])
-                    <= GRASP_REACH)
+        return reached()
 
     # Face touches and adjustments (doffsim.demo.excursion) ----------------------
     def elapsed(self) -> float:

@@ -829,10 +829,7 @@ def lift_neck_loop(model: mujoco.MjModel, data: mujoco.MjData, handle) -> list[s
         InvalidValueError: If the scene wears no apron, or the two hands do
             not both hold the bib (the loop's ends).
     """
-    item = handle.ppe_item
-    if item is None or item.name != NAME:
-        raise InvalidValueError(
-            f"the scene does not wear an {NAME} (ppe={handle.ppe!r}); build it with ppe='{NAME}'")
+    item = handle.worn_item(NAME)
     holding = [side for side in ("left", "right")
                if f"{PPE_PREFIX}{BIB}" in held_by(data, f"human/{side}")]
     if len(holding) != 2:

@@ -874,15 +874,6 @@ def build_coverall(anthropometry: Anthropometry, surface: HumanSurface | None = 
 # Run time -------------------------------------------------------------------------
 
 
-def _item(handle):
-    item = handle.ppe_item
-    if item is None or item.name != NAME:
-        raise InvalidValueError(
-            f"the scene does not wear a {NAME} (ppe={handle.ppe!r}); build it with ppe='{NAME}'"
-        )
-    return item
-
-
 def open_zipper(
     model: mujoco.MjModel, data: mujoco.MjData, handle, down_to: float = 1.0
 ) -> list[str]:
@@ -903,7 +894,7 @@ def open_zipper(
     Raises:
         InvalidValueError: If the scene wears no coverall or ``down_to`` is not in [0, 1].
     """
-    item = _item(handle)
+    item = handle.worn_item(NAME)
     if not (math.isfinite(down_to) and 0.0 <= down_to <= 1.0):
         raise InvalidValueError(
             f"down_to must be in [0, 1] (fraction of the zipper), got {down_to}"
@@ -962,7 +953,7 @@ def coverall_state(model: mujoco.MjModel, data: mujoco.MjData, handle) -> Covera
     Raises:
         InvalidValueError: If the scene wears no coverall.
     """
-    item = _item(handle)
+    item = handle.worn_item(NAME)
     return CoverallState(
         zipper_closed=frozenset(n for n in ZIPPER_TIES if data.eq_active[item.ties[n]]),
         sleeves_tied=frozenset(s for s in SIDES if data.eq_active[item.ties[f"sleeve_{s}"]]),

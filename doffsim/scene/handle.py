@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from doffsim.errors import ModelError
+from doffsim.errors import InvalidValueError, ModelError
 from doffsim.human import names as human_names
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.robot import names as robot_names
@@ -141,6 +141,18 @@ class SceneHandle:
         data.qpos[:] = self.home_qpos
         data.ctrl[:] = self.home_ctrl
         mujoco.mj_forward(model, data)
+
+    def worn_item(self, name: str) -> PpeIds:
+        """The worn item's ids, if the scene wears the item ``name`` (an item's named events).
+
+        Raises:
+            InvalidValueError: If it wears another item or none, naming both.
+        """
+        if self.ppe_item is None or self.ppe_item.name != name:
+            article = "an" if name[:1] in "aeiou" else "a"
+            raise InvalidValueError(f"the scene does not wear {article} {name} "
+                                    f"(ppe={self.ppe!r}); build it with ppe='{name}'")
+        return self.ppe_item
 
 
 def arm_ids(model: mujoco.MjModel, arm: str, tool: str) -> ArmIds:

@@ -56,10 +56,10 @@ def demonstration_events(demo: Demonstration, until: float = math.inf) -> EventC
 def replayed_events(demo: Demonstration, steps: PersonSteps | None) -> EventCounts | None:
     """The demonstration's events an assisted trial replays in the person's own steps.
 
-    The own steps (the coverall's unzipping) are the demonstration's frames
-    replayed as servo targets, its events included but the face touches the
-    person held back when told not to touch the face
-    (:mod:`doffsim.process.person_steps`); the rest of an assisted trial
+    The own steps (the coverall's unzipping) are the frames of ``demo``, the
+    demonstration they were cut from (:func:`told_person_steps`: without the
+    touches the person held back when told not to touch the face), replayed
+    as servo targets, its events included; the rest of an assisted trial
     simulates none yet, so a trial without own steps has None (not
     simulated), not 0.
     """
@@ -158,8 +158,9 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
         if len(processed) > 1:
             for v in variants:
                 notes[v] = (notes.get(v, "") + f" planned segment 0 of {len(processed)}").strip()
-        for v in variants if told_note else ():
-            notes[v] = f"{notes.get(v, '')} {told_note}".strip()
+        if told_note:
+            for v in variants:
+                notes[v] = f"{notes.get(v, '')} {told_note}".strip()
     if recordings is not None:
         record_demonstration(recordings / f"{task}__{name}__unassisted.rrd", demo, processed,
                              config.eps_d, context)

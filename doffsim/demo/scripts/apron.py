@@ -129,6 +129,8 @@ def apron() -> tuple[Step, ...]:
 #: ties), then the hands pinch the bib below the neck loop's ends
 #: (``doffsim.ppe.apron.PINCH_SITES``), approached from 8 cm in front,
 #: elbows bent near their limit (an IK seed and rest posture [deg]).
+#: Hand -> the bib site it pinches (both neck-loop techniques).
+PINCHES = {"left": PINCH_SITES[0], "right": PINCH_SITES[1]}
 APRON_ARMS_OUT = arm_posture(shoulder_abduction=35, elbow_flexion=30)
 APRON_NECK_REACH = arm_posture(shoulder_flexion=60, shoulder_abduction=10, elbow_flexion=140)
 APRON_NECK_APPROACH = 0.08
@@ -182,7 +184,7 @@ def apron_cdc() -> tuple[Step, ...]:
     it, lower it in and tip it away from the body, let go. 6. Arms out of
     its way and a step back; turn back, arms down.
     """
-    sites = {"left": PINCH_SITES[0], "right": PINCH_SITES[1]}
+    sites = PINCHES
     return (
         *_pinch_the_neck_loop(sites),
         Move(held(sites, APRON_TEAR, "torso"), {}, 0.6, "a sharp pull forward: the loop tears"),
@@ -225,12 +227,13 @@ def apron_over_head() -> tuple[Step, ...]:
     by both ends holds nothing once off the neck).
 
     1.-2. As :func:`apron_cdc`: lean forward, arms out, pinch the bib below
-    the loop's ends, the fingers close on it. 3. The loop is lifted up the back of the neck and over
-    the head (the pinch lets the bib turn in the fingers), brought forward
+    the loop's ends, the fingers close on it. 3. The loop is lifted up the
+    back of the neck and over the head (the pinch lets the bib turn in the
+    fingers), brought forward
     and down in front of the face and chest. 4.-6. As :func:`apron_cdc`:
     away from the body, into the bin, step back, turn back.
     """
-    sites = {"left": PINCH_SITES[0], "right": PINCH_SITES[1]}
+    sites = PINCHES
     return (
         *_pinch_the_neck_loop(sites),
         Wait(0.1, "the fingers close on the loop"),
