@@ -49,6 +49,7 @@ from doffsim.scene.names import BIN_PREFIX, HUMAN_PREFIX, PPE_PREFIX
 from doffsim.scene.simulate import step_checked
 from doffsim.segment import segment_demonstration
 from doffsim.study import StudyConfig, read_scores, run_study
+from doffsim.study.config import parse_budget
 from doffsim.study.recordings import execution_markers
 from doffsim.study.report import summary_lines
 from doffsim.viz.plots import plot_cost_history, plot_stance_grid
@@ -276,11 +277,16 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 def _cmd_experiment(args: argparse.Namespace) -> int:
     tasks = _names("--tasks", args.tasks, PPE_ITEMS) if args.tasks is not None else PPE_ITEMS
     techniques = {} if args.technique is None else parse_techniques(args.technique)
+    population, iterations = parse_budget(args.budget)
+    if args.population is not None:
+        population = args.population
+    if args.iterations is not None:
+        iterations = args.iterations
     config = StudyConfig(subjects=args.subjects, tasks=tasks, seed=args.seed, eps_d=args.eps_d,
-                         eps_e=args.eps_e, population=args.population,
-                         iterations=args.iterations, record=not args.no_record,
+                         eps_e=args.eps_e, population=population,
+                         iterations=iterations, record=not args.no_record,
                          behaviour=args.behaviour,
-                         techniques=tuple(sorted(techniques.items())))
+                         techniques=tuple(sorted(techniques.items())), sensor=args.sensor)
     _count("--jobs", args.jobs, 1)
     if args.out is not None and not args.out.strip():
         raise InvalidValueError("--out '': name the study's folder, e.g. results/run1")
@@ -431,13 +437,22 @@ def build_parser() -> argparse.ArgumentParser:
                             help="hands-to-face margin ε_d [m] (0.1)")
     experiment.add_argument("--eps-e", type=float, default=7.0,
                             help="acceptable effort score ε_e (7)")
-    experiment.add_argument("--population", type=int, default=16, help="CEM population (16)")
-    experiment.add_argument("--iterations", type=int, default=4, help="CEM iterations (4)")
+    experiment.add_argument("--budget", default="plan",
+                            help="optimiser budget: plan (default: doffsim plan's 32x10), quick "
+                            "(16x4) or POPULATIONxITERATIONS")
+    experiment.add_argument("--population", type=int, default=None,
+                            help="CEM population (overrides --budget's)")
+    experiment.add_argument("--iterations", type=int, default=None,
+                            help="CEM iterations (overrides --budget's)")
     experiment.add_argument("--no-record", action="store_true", help="skip Rerun recordings")
     experiment.add_argument("--behaviour", default="observed",
                             help="observed (default: techniques and face touches drawn from "
                             "models/human/behaviour.csv) or clean (guideline techniques, no "
                             "events)")
+    experiment.add_argument("--sensor", default="exact",
+                            help="how hands-to-face distances are measured: exact (default: "
+                            "the face's and the hands' surfaces) or kinect (a simulated "
+                            "Kinect v2: its pixels, occlusion and depth noise)")
     experiment.add_argument("--technique", default=None, metavar="ITEM=NAME[,ITEM=NAME]",
                             help="force a technique for every subject, e.g. goggles=front_grab")
     experiment.add_argument("--video", action="store_true",

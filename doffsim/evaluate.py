@@ -26,14 +26,12 @@ import numpy as np
 from doffsim import geometry
 from doffsim.errors import InvalidValueError
 from doffsim.execute.execution import Execution
+from doffsim.metrics.depth_sensor import DepthSensor
 from doffsim.metrics.effort import DEFAULT_EPS_E
 from doffsim.metrics.hands_to_face import DEFAULT_EPS_D
-from doffsim.metrics.scene_metrics import (
-    efforts_from_trajectory,
-    hands_to_face_from_trajectory,
-    robot_manipulability_sum,
-)
+from doffsim.metrics.scene_metrics import robot_manipulability_sum
 from doffsim.metrics.score import candidate_score
+from doffsim.metrics.series import MotionSeries, measure_motion
 from doffsim.plan.plan import Plan
 from doffsim.plan.scores import ExecutionChecks, Scores
 from doffsim.scene.handle import SceneHandle
@@ -44,7 +42,8 @@ PICKS = ("best", "ask")
 
 def score_motion(model: mujoco.MjModel, handle: SceneHandle, times: np.ndarray,
                  qpos: np.ndarray, eps_d: float = DEFAULT_EPS_D, eps_e: float = DEFAULT_EPS_E,
-                 arms: tuple[str, ...] = ()) -> Scores:
+                 arms: tuple[str, ...] = (), sensor: DepthSensor | None = None,
+                 seed: int = 0) -> Scores:
     """λ (margin ε_d [m]), E_REBA and E_RULA (ε_e), the duration and, with ``arms``, MS and S.
 
     Args:
@@ -56,12 +55,24 @@ def score_motion(model: mujoco.MjModel, handle: SceneHandle, times: np.ndarray,
         eps_e: Acceptable effort score ε_e.
         arms: The robot arms whose manipulability MS sums (eq. 6.14), over
             the same frames; none: a motion without the robot.
+        sensor: A depth camera measuring FD, or None for the exact surfaces.
+        seed: The sensor's noise seed.
     """
+    return measure_and_score_motion(model, handle, times, qpos, eps_d, eps_e, arms, sensor,
+                                    seed)[0]
+
+
+def measure_and_score_motion(model: mujoco.MjModel, handle: SceneHandle, times: np.ndarray,
+                             qpos: np.ndarray, eps_d: float = DEFAULT_EPS_D,
+                             eps_e: float = DEFAULT_EPS_E, arms: tuple[str, ...] = (),
+                             sensor: DepthSensor | None = None,
+                             seed: int = 0) -> tuple[Scores, MotionSeries]:
+    """:func:`score_motion` and the per-frame series its λ and E are sums of."""
     require("model", model, mujoco.MjModel)
     require("handle", handle, SceneHandle)
-    efforts = efforts_from_trajectory(model, handle, times, qpos, eps_e=eps_e)
-    e_reba, e_rula = efforts["reba"], efforts["rula"]
-    lam = hands_to_face_from_trajectory(model, handle, times, qpos, eps_d=eps_d)
+    series = measure_motion(model, handle, times, qpos, sensor, seed)
+    lam = series.hands_to_face(eps_d)
+    e_reba, e_rula = series.effort(eps_e, "reba"), series.effort(eps_e, "rula")
     ms = score = None
     if arms:
         ms = robot_manipulability_sum(model, handle, qpos, arms=arms)
@@ -69,7 +80,8 @@ def score_motion(model: mujoco.MjModel, handle: SceneHandle, times: np.ndarray,
         if not np.isfinite(score):  # a robot singular all along has no S
             score = None
     return Scores(hands_to_face=lam, effort_reba=e_reba, effort_rula=e_rula,
-                  duration=float(times[-1] - times[0]), manipulability=ms, score=score)
+                  duration=float(times[-1] - times[0]), manipulability=ms,
+                  score=score), series
 
 
 def score_execution(execution: Execution, eps_d: float = DEFAULT_EPS_D,

@@ -1,5 +1,6 @@
 """Scene wrappers of λ, E and MS: forward kinematics, resampling, Jacobians."""
 
+import dataclasses
 import math
 
 import mujoco
@@ -16,6 +17,11 @@ from doffsim.metrics import (
     hands_to_face_series,
     robot_manipulability,
     robot_manipulability_sum,
+)
+from doffsim.metrics.face_region import (
+    FACE_SPACING,
+    face_surface_distances,
+    sample_face_region,
 )
 
 STANCE = (0.8, 0.0, math.pi)
@@ -62,13 +68,19 @@ def hold(q, seconds=1.0):
     return np.array([0.0, seconds]), np.stack([q, q])
 
 
-def brute_force_distance(model, q, handle):
+def head_to_hand_distance(model, q, handle):
+    """MuJoCo's exact surface distance between the hands' and the whole head's geoms."""
+    region = sample_face_region(model, handle)
     data = mujoco.MjData(model)
     data.qpos[:] = q
-    mujoco.mj_kinematics(model, data)
-    face = data.site_xpos[handle.human.face_sites]
-    hands = data.site_xpos[np.concatenate([handle.human.hand_sites[s] for s in ("left", "right")])]
-    return np.sqrt(((face[:, None, :] - hands[None, :, :]) ** 2).sum(axis=2)).min()
+    mujoco.mj_forward(model, data)
+    fromto = np.zeros(6)
+    return min(mujoco.mj_geomDistance(model, data, h, g, 2.0, fromto)
+               for h in region.hand_geoms for g in region.head_geoms)
+
+
+def surface_distance(model, q, handle):
+    return face_surface_distances(model, sample_face_region(model, handle), q[None])[0]
 
 
 # Hands-to-face ------------------------------------------------------------------------
@@ -108,7 +120,11 @@ def test_hand_moving_toward_the_mouth_raises_lambda_monotonically(scene):
 
 def test_known_distance(scene):
     """The right wrist site, placed analytically from the anthropometry, and the
-    series' distance against a brute-force numpy distance over all point pairs."""
+    series' distance against MuJoCo's exact geom distance: the face region's
+    points on the head's geoms are never closer to a hand than the head is,
+    and within the sampling's half diagonal (2.1 mm) of it where the hand is
+    at the mouth (the closest head point lies in the face region); the lips
+    and ears that stand proud of the capsule head only bring FD closer."""
     model, handle = scene
     a = handle.subject
     q = pose(scene)
@@ -121,14 +137,24 @@ def test_known_distance(scene):
     np.testing.assert_allclose(
         data.site_xpos[handle.human.hand_sites["right"][0]], expected, atol=1e-9
     )
-
-    for degrees in ({}, {k: 0.8 * v for k, v in HAND_TO_MOUTH.items()}, HAND_TO_MOUTH):
-        q = pose(scene, **degrees)
+    region = sample_face_region(model, handle)
+    on_geoms = dataclasses.replace(region, points_head=region.points_head[: -region.added],
+                                   added=0)
+    for scale, near in ((0.0, False), (0.8, False), (0.9, True)):
+        q = pose(scene, **{k: scale * v for k, v in HAND_TO_MOUTH.items()})
         times, qpos = hold(q)
         series = hands_to_face_series(model, handle, times, qpos)
-        np.testing.assert_allclose(
-            series.values, brute_force_distance(model, q, handle), rtol=1e-12
-        )
+        surface = face_surface_distances(model, on_geoms, q[None])[0]
+        exact = head_to_hand_distance(model, q, handle)
+        assert exact > 0.05
+        assert surface >= exact - 1e-9
+        if near:
+            assert surface <= exact + FACE_SPACING / math.sqrt(2) + 1e-9
+        assert (series.values <= surface + 1e-12).all()
+        assert series.values[0] == pytest.approx(surface_distance(model, q, handle), abs=1e-12)
+    # The hand at the mouth goes into the face: a negative (signed) distance.
+    times, qpos = hold(pose(scene, **HAND_TO_MOUTH))
+    assert (hands_to_face_series(model, handle, times, qpos).values < 0).all()
 
 
 def test_interpolation_between_samples(scene):
@@ -138,7 +164,7 @@ def test_interpolation_between_samples(scene):
     times = np.array([0.0, 2.0])
     series = hands_to_face_series(model, handle, times, np.stack([start, end]))
     middle = series.values[30]  # t = 1 s
-    assert middle == pytest.approx(brute_force_distance(model, 0.5 * (start + end), handle))
+    assert middle == pytest.approx(surface_distance(model, 0.5 * (start + end), handle))
 
 
 def test_human_only_trajectory(scene):

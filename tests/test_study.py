@@ -1,6 +1,7 @@
 """A small study end to end: files, columns, numbers from the run, resume equals fresh."""
 
 import csv
+import itertools
 import json
 import math
 import os
@@ -491,3 +492,60 @@ def test_resuming_a_new_folder_says_so(tmp_path, monkeypatch):
     run_study(StudyConfig(subjects=1, tasks=("goggles",), record=False), tmp_path / "new",
               resume=True, notify=said.append)
     assert any("holds no study yet" in s for s in said)
+
+
+def test_sensitivity_comes_from_the_units_series(study):
+    """Each scored row's stored series gives back its λ and E at the study's
+    margins (to the rows' 1e-10 rounding); the sensitivity table holds the main
+    table's means at ε_d = 0.1 and ε_e = 7, λ grows with ε_d and E shrinks with ε_e."""
+    from doffsim.demo.subjects import simulated_subjects
+    from doffsim.study.sensitivity import EPS_D_GRID, EPS_E_GRID, sensitivity, unit_rows_with_series
+
+    names = [s.name for s in simulated_subjects(CONFIG.subjects, CONFIG.seed)]
+    rows = unit_rows_with_series(study, CONFIG.tasks, names)
+    scored = [r for r in rows if r.hands_to_face is not None]
+    assert scored and all(r.series is not None for r in scored)
+    assert all(r.series is None for r in rows if r.hands_to_face is None)
+    for r in scored:
+        assert r.series.hands_to_face(CONFIG.eps_d) == pytest.approx(r.hands_to_face, abs=1e-9)
+        assert r.series.effort(CONFIG.eps_e, "reba") == pytest.approx(r.effort_reba, abs=1e-9)
+        assert r.series.effort(CONFIG.eps_e, "rula") == pytest.approx(r.effort_rula, abs=1e-9)
+        assert r.series.face_distance.size == pytest.approx(30 * r.duration + 1, abs=1)
+    cells = sensitivity(rows, CONFIG.tasks)
+    assert len(cells) == len(CONFIG.tasks) * 2 * (len(EPS_D_GRID) + 2 * len(EPS_E_GRID))
+    unassisted = [r.hands_to_face for r in scored
+                  if r.task == "goggles" and r.condition == "unassisted"]
+    at_thesis = next(c for c in cells if (c.task, c.condition, c.metric, c.margin)
+                     == ("goggles", "unassisted", "lambda", 0.1))
+    assert at_thesis.mean == pytest.approx(sum(unassisted) / len(unassisted), abs=1e-9)
+    for task in CONFIG.tasks:
+        for condition in ("unassisted", "assisted"):
+            mine = [c for c in cells if (c.task, c.condition) == (task, condition)]
+            lam = [c.mean for c in mine if c.metric == "lambda"]
+            reba = [c.mean for c in mine if c.metric == "effort_reba"]
+            if mine[0].n:
+                assert all(b >= a for a, b in itertools.pairwise(lam))
+                assert all(b <= a for a, b in itertools.pairwise(reba))
+    table = (study / "table.md").read_text()
+    assert "## Sensitivity to the margins" in table and "| 0.05 | 0.10 | 0.15 | 0.20 |" in table
+    assert (study / "sensitivity.png").stat().st_size > 10_000
+    assert json.loads((study / "config.json").read_text())["study"]["sensor"] == "exact"
+
+
+def test_the_study_plans_with_the_planners_budget_unless_told():
+    from doffsim.planner import PlannerSettings
+    from doffsim.study.config import parse_budget
+
+    settings, config = PlannerSettings(), StudyConfig()
+    assert (config.population, config.iterations) == (settings.population, settings.iterations)
+    assert parse_budget("plan") == (32, 10) and parse_budget("quick") == (16, 4)
+    assert parse_budget(" 24X6 ") == (24, 6)
+    assert StudyConfig(sensor="kinect").as_json()["sensor"] == "kinect"
+    with pytest.raises(DoffsimError, match="exact, kinect"):
+        StudyConfig(sensor="Kinect")
+    # Each trial's sensor noise has its own seed, from the study's.
+    seeds = {CONFIG.sensor_seed(t, i, c) for t in ("goggles", "hood") for i in range(3)
+             for c in CONDITIONS}
+    assert len(seeds) == 2 * 3 * len(CONDITIONS)
+    assert CONFIG.sensor_seed("hood", 1, "unassisted") == CONFIG.sensor_seed("hood", 1,
+                                                                                "unassisted")

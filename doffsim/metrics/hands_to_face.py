@@ -10,8 +10,10 @@ far each frame intrudes into a safety margin ``ε_d``::
 λ is a sum over frames, not a time integral, so its value depends on the
 sampling rate: the thesis samples at :data:`HANDS_TO_FACE_RATE_HZ` (30 Hz).
 Use :func:`resample_uniform` to bring a series recorded at other times to that
-rate before scoring it. Lower λ is safer; λ = 0 means the hands never came
-within ``ε_d`` of the face.
+rate before scoring it. In a scene, FD is measured between the face region's
+surface and the hands' geometry (:mod:`doffsim.metrics.face_region`);
+:func:`face_hand_distances` is eq. 4.1 on two given point clouds. Lower λ is
+safer; λ = 0 means the hands never came within ``ε_d`` of the face.
 """
 
 from __future__ import annotations

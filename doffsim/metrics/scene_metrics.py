@@ -15,11 +15,12 @@ robot; the quaternions of ball and free joints (free PPE bodies) are
 interpolated linearly and renormalised (nlerp), which is close to slerp for
 the small rotations between samples.
 
-Hands-to-face (eqs. 4.1–4.2). FD uses point sets: the 13 face sites over the
-mucous membranes (pupils, inner and outer eye corners, nose tip, subnasale,
-mouth centre and corners, ears: ``doffsim.human.names.FACE_POINTS``) and the
-5 sites of each hand (wrist, palm, index, little finger and thumb tips), 10
-hand points in all, at 30 Hz.
+Hands-to-face (eqs. 4.1–4.2). FD is measured between surfaces
+(:mod:`doffsim.metrics.face_region`): the face region's surface over the
+eyes, nose, mouth and ears, sampled 3 mm apart, and the hands' collision
+geometry (exact point distances), at 30 Hz. With a ``sensor``
+(:mod:`doffsim.metrics.depth_sensor`) it is what a Kinect-class depth camera
+would measure of those surfaces: sampled at its pixels, occluded, noisy.
 
 Effort (eq. 4.3). Postures are sampled at 60 Hz and scored by a
 :class:`~doffsim.ergonomics.posture.PostureExtractor` (the worse arm). Each
@@ -44,12 +45,13 @@ import numpy as np
 
 from doffsim.ergonomics.posture import PostureExtractor, _scene_qpos
 from doffsim.errors import InvalidValueError, unknown_name
+from doffsim.metrics.depth_sensor import DepthSensor, sensed_face_distances
 from doffsim.metrics.effort import DEFAULT_EPS_E, EFFORT_RATE_HZ, effort_score
+from doffsim.metrics.face_region import face_surface_distances, sample_face_region
 from doffsim.metrics.hands_to_face import (
     DEFAULT_EPS_D,
     HANDS_TO_FACE_RATE_HZ,
     UniformSeries,
-    face_hand_distances,
     hands_to_face_score,
     resample_uniform,
 )
@@ -107,6 +109,8 @@ def hands_to_face_series(
     times: object,
     qpos: object,
     rate_hz: float = HANDS_TO_FACE_RATE_HZ,
+    sensor: DepthSensor | None = None,
+    seed: int = 0,
 ) -> UniformSeries:
     """The face distance FD of a trajectory, per frame at ``rate_hz`` (eq. 4.1).
 
@@ -116,28 +120,25 @@ def hands_to_face_series(
         times: Sample times [s], shape (n,), strictly increasing.
         qpos: Configurations, shape (n, nq) or (n, human joints).
         rate_hz: Frame rate [Hz] (the thesis: 30).
+        sensor: A depth camera measuring FD, or None for the exact surfaces.
+        seed: The sensor's noise seed.
 
     Returns:
         ``(times, distances)``: frame times [s] (m,) from ``times[0]`` and the
-        smallest face-point to hand-point distance of each frame [m] (m,).
+        smallest signed distance between the face region's surface and a
+        hand's surface of each frame [m] (m,).
 
     Raises:
         InvalidValueError: For non-increasing or non-finite times, qpos of the
             wrong shape, or a bad rate.
     """
     series = _trajectory(model, handle, times, qpos, rate_hz)
-    data = mujoco.MjData(model)
-    face_ids = np.asarray(handle.human.face_sites)
-    hand_ids = np.concatenate([np.asarray(ids) for ids in handle.human.hand_sites.values()])
-    m = series.times.size
-    face = np.empty((m, face_ids.size, 3))
-    hands = np.empty((m, hand_ids.size, 3))
-    for i, q in enumerate(series.values):
-        data.qpos[:] = q
-        mujoco.mj_kinematics(model, data)
-        face[i] = data.site_xpos[face_ids]
-        hands[i] = data.site_xpos[hand_ids]
-    return UniformSeries(series.times, face_hand_distances(face, hands))
+    region = sample_face_region(model, handle)
+    if sensor is None:
+        return UniformSeries(series.times, face_surface_distances(model, region, series.values))
+    sensed = sensed_face_distances(model, handle, region, series.values, sensor,
+                                   np.random.default_rng(seed))
+    return UniformSeries(series.times, sensed.values)
 
 
 def hands_to_face_from_trajectory(
@@ -147,6 +148,8 @@ def hands_to_face_from_trajectory(
     qpos: object,
     eps_d: float = DEFAULT_EPS_D,
     rate_hz: float = HANDS_TO_FACE_RATE_HZ,
+    sensor: DepthSensor | None = None,
+    seed: int = 0,
 ) -> float:
     """The hands-to-face score λ of a trajectory (eq. 4.2).
 
@@ -157,6 +160,8 @@ def hands_to_face_from_trajectory(
         qpos: Configurations, shape (n, nq) or (n, human joints).
         eps_d: Safety margin ε_d [m], > 0 (the thesis: 0.1).
         rate_hz: Frame rate [Hz] (the thesis: 30); λ sums over frames.
+        sensor: As :func:`hands_to_face_series`.
+        seed: As :func:`hands_to_face_series`.
 
     Returns:
         λ = Σ_f max(ε_d − FD(f), 0) [m·frame], ≥ 0; lower is safer.
@@ -165,7 +170,7 @@ def hands_to_face_from_trajectory(
         InvalidValueError: As :func:`hands_to_face_series`, or for a bad ``eps_d``.
     """
     _require_scene(model, handle)
-    series = hands_to_face_series(model, handle, times, qpos, rate_hz)
+    series = hands_to_face_series(model, handle, times, qpos, rate_hz, sensor, seed)
     return hands_to_face_score(series.values, eps_d)
 
 
@@ -249,14 +254,8 @@ def effort_from_trajectory(
     """
     _require_scene(model, handle)
     series = effort_series(model, handle, times, qpos, method, rate_hz, **posture_options)
-    t_end = float(np.asarray(times, dtype=float)[-1])
-    durations = np.diff(np.append(series.times, t_end))
+    durations = _sample_durations(series.times, times, rate_hz)
     keep = durations > 1e-12
-    if not keep.any():
-        raise InvalidValueError(
-            "times must span a duration (at least two samples) to score effort; "
-            f"got {np.asarray(times).size} sample(s)"
-        )
     return effort_score(series.values[keep], durations[keep], eps_e)
 
 
@@ -276,6 +275,35 @@ def efforts_from_trajectory(
     Returns:
         ``{"reba": E_REBA, "rula": E_RULA}`` [score·s].
     """
+    reba, rula, durations = effort_samples(model, handle, times, qpos, rate_hz,
+                                           **posture_options)
+    return {"reba": effort_score(reba, durations, eps_e),
+            "rula": effort_score(rula, durations, eps_e)}
+
+
+def effort_samples(
+    model: mujoco.MjModel,
+    handle: SceneHandle,
+    times: object,
+    qpos: object,
+    rate_hz: float = EFFORT_RATE_HZ,
+    **posture_options: object,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The REBA and RULA scores of a trajectory's postures and the time each stands for.
+
+    Each sample at ``rate_hz`` stands for the time to the next one, the last
+    for the time left to ``times[-1]``; a last sample on ``times[-1]``
+    (standing for no time) is dropped. E at any ε_e is
+    ``effort_score(scores, durations, eps_e)``.
+
+    Returns:
+        ``(reba, rula, durations)``: REBA scores (k,), RULA grand scores (k,)
+        and durations [s] (k,), all > 0.
+
+    Raises:
+        InvalidValueError: As :func:`effort_series`, or for fewer than two
+            samples (no duration).
+    """
     series = _trajectory(model, handle, times, qpos, rate_hz)
     extractor = PostureExtractor(model, handle, **posture_options)  # type: ignore[arg-type]
     reba_scores = np.empty(series.times.size)
@@ -284,18 +312,26 @@ def efforts_from_trajectory(
         postures = extractor.extract(q)
         reba_scores[i] = postures.reba.score
         rula_scores[i] = postures.rula.grand_score
-    t_end = float(np.asarray(times, dtype=float)[-1])
-    durations = np.diff(np.append(series.times, t_end))
+    durations = _sample_durations(series.times, times, rate_hz)
     keep = durations > 1e-12
-    if not keep.any():
+    return reba_scores[keep], rula_scores[keep], durations[keep]
+
+
+def _sample_durations(sample_times: np.ndarray, times: object, rate_hz: float) -> np.ndarray:
+    """The time each sample stands for: one period, the last the time left to ``times[-1]``.
+
+    Raises:
+        InvalidValueError: If the samples span no time (fewer than two input times).
+    """
+    t_end = float(np.asarray(times, dtype=float)[-1])
+    durations = np.full(sample_times.size, 1.0 / float(rate_hz))
+    durations[-1] = t_end - sample_times[-1]
+    if not (durations > 1e-12).any():
         raise InvalidValueError(
             "times must span a duration (at least two samples) to score effort; "
             f"got {np.asarray(times).size} sample(s)"
         )
-    return {
-        "reba": effort_score(reba_scores[keep], durations[keep], eps_e),
-        "rula": effort_score(rula_scores[keep], durations[keep], eps_e),
-    }
+    return durations
 
 
 def _arm(handle: SceneHandle, arm: object) -> ArmIds:

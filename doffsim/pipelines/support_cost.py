@@ -7,7 +7,9 @@ where they stand: :class:`doffsim.ik.feet.PlantedFeet`, of which
 the trunk, the neck and the arms. Each is rolled out in the planning model
 (``doffsim.pipelines.planning_model``: only the person moves, servos, no
 contacts, 10 ms steps) and scored (:class:`SupportCost`) on: the
-hands-to-face distance λ (eq. 4.2 on the face and hand points), the smoothed
+hands-to-face distance λ (eq. 4.2 on the 13 face and 10 hand points: a
+planning proxy, read from the rollout's site sensors; the executed plans
+are scored on surfaces, ``doffsim.metrics.face_region``), the smoothed
 REBA cost (eqs. 6.21-6.25, ``doffsim.ergonomics.cost_field``), tracking of
 the support motion (target body pose deviation), collisions of the
 person's capsules with the robot's (held still) and with the held part

@@ -5,7 +5,10 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+import zlib
 from dataclasses import dataclass
+
+import numpy as np
 
 from doffsim.demo.behaviour import BEHAVIOURS, behaviour_for_study
 from doffsim.demo.behaviour_rates import default_rates_path
@@ -14,7 +17,8 @@ from doffsim.demo.techniques import check_technique
 from doffsim.demo.types import Subject
 from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.ik.stance_grid import StanceGrid
-from doffsim.planner import SETTING_RANGES, check_margin
+from doffsim.metrics.depth_sensor import depth_sensor
+from doffsim.planner import SETTING_RANGES, PlannerSettings, check_margin
 from doffsim.ppe import PPE_ITEMS
 from doffsim.validation import check_count, real_scalar
 
@@ -46,8 +50,9 @@ class StudyConfig:
         seed: Population and optimiser seed.
         eps_d: Hands-to-face margin ε_d [m] (thesis 0.1).
         eps_e: Acceptable effort score ε_e (thesis 7).
-        population: CEM candidates per iteration.
-        iterations: CEM iterations.
+        population: CEM candidates per iteration (default: ``doffsim plan``'s,
+            :class:`~doffsim.planner.PlannerSettings`).
+        iterations: CEM iterations (default: ``doffsim plan``'s).
         record: Write Rerun recordings.
         stance_xs: Stance grid x values [m] (both pipelines search it).
         stance_ys: Stance grid y values [m].
@@ -56,6 +61,8 @@ class StudyConfig:
             touches, ``models/human/behaviour.csv``) or ``"clean"``
             (guideline techniques, no events), ``doffsim.demo.behaviour.BEHAVIOURS``.
         techniques: (item, technique) pairs forced for every subject, sorted by item.
+        sensor: How FD is measured: ``"exact"`` (the surfaces) or
+            ``"kinect"`` (a simulated Kinect v2, ``doffsim.metrics.depth_sensor``).
     """
 
     subjects: int = 10
@@ -63,14 +70,15 @@ class StudyConfig:
     seed: int = 0
     eps_d: float = 0.1
     eps_e: float = 7.0
-    population: int = 16
-    iterations: int = 4
+    population: int = PlannerSettings.population
+    iterations: int = PlannerSettings.iterations
     record: bool = True
     stance_xs: tuple[float, ...] = STUDY_XS
     stance_ys: tuple[float, ...] = STUDY_YS
     stance_thetas: tuple[float, ...] = STUDY_THETAS
     behaviour: str = "observed"
     techniques: tuple[tuple[str, str], ...] = ()
+    sensor: str = "exact"
 
     def __post_init__(self) -> None:
         if isinstance(self.tasks, str) or not isinstance(self.tasks, (tuple, list)):
@@ -112,6 +120,12 @@ class StudyConfig:
         if len({item for item, _ in pairs}) != len(pairs):
             raise InvalidValueError(f"techniques names an item twice: {pairs}")
         object.__setattr__(self, "techniques", pairs)
+        depth_sensor(self.sensor)  # the name's check
+
+    def sensor_seed(self, task: str, index: int, condition: str) -> int:
+        """The noise seed of one trial's sensor: the study seed, item, subject, condition."""
+        key = [self.seed, zlib.crc32(task.encode()), index, zlib.crc32(condition.encode())]
+        return int(np.random.SeedSequence(key).generate_state(1)[0])
 
     def subject(self, index: int) -> Subject:
         """The study's subject ``index`` (0-based), with its behaviour under the switches.
@@ -140,3 +154,31 @@ class StudyConfig:
     def grid(self) -> StanceGrid:
         """The stance grid both pipelines search."""
         return StanceGrid(self.stance_xs, self.stance_ys, self.stance_thetas)
+
+
+#: ``--budget``'s named budgets: (population, iterations).
+BUDGETS = {"plan": (PlannerSettings.population, PlannerSettings.iterations), "quick": (16, 4)}
+
+
+def parse_budget(text: str) -> tuple[int, int]:
+    """An optimiser budget (population, iterations) from ``--budget``.
+
+    ``plan``: ``doffsim plan``'s 32 × 10; ``quick``: 16 × 4, the study's
+    budget before; ``POPxITER``: e.g. ``24x6``.
+
+    Raises:
+        InvalidValueError: For anything else, or numbers outside the planner's ranges.
+    """
+    if not isinstance(text, str):
+        raise InvalidValueError(f"--budget must be text like 32x10; got {text!r}")
+    key = text.strip().lower()
+    if key in BUDGETS:
+        return BUDGETS[key]
+    parts = key.split("x")
+    if len(parts) != 2 or not all(p.strip().isdigit() for p in parts):
+        raise InvalidValueError(f"--budget {text!r} is not one of {', '.join(BUDGETS)} or "
+                                "POPULATIONxITERATIONS (e.g. 32x10)")
+    population, iterations = (int(p) for p in parts)
+    for name, value in (("population", population), ("iterations", iterations)):
+        check_count(f"--budget's {name}", value, *SETTING_RANGES[name])
+    return population, iterations

@@ -16,6 +16,7 @@ from doffsim.demo.types import Demonstration
 from doffsim.errors import DoffsimError
 from doffsim.execute.execution import Execution
 from doffsim.metrics.balance import BALANCE_MARGIN, BodyBalance
+from doffsim.metrics.face_region import sample_face_region
 from doffsim.metrics.scene_metrics import effort_series, hands_to_face_series
 from doffsim.paths import write_atomically
 from doffsim.plan.plan import Plan
@@ -29,7 +30,8 @@ def record_condition(path: Path, model, handle, times, qpos, *, eps_d: float,
                      markers: dict, stance, part_poses=None) -> Path:
     """One condition as a Rerun recording.
 
-    The scene over time, λ's face distance, the REBA score and the person's
+    The scene over time, the face region FD is measured on (points on the
+    head), λ's face distance, the REBA score and the person's
     balance margin (the centre of mass inside the feet's support polygon,
     ``doffsim.metrics.balance``) as series, ε_d and the balance margin asked
     for as reference lines, event markers and the stance.
@@ -47,12 +49,14 @@ def record_condition(path: Path, model, handle, times, qpos, *, eps_d: float,
             that ``qpos`` does not place (a demonstration's), or None.
     """
     face = hands_to_face_series(model, handle, times, qpos)
+    region = sample_face_region(model, handle)
     reba = effort_series(model, handle, times, qpos, "reba")
     balance = BodyBalance(model, prefix=HUMAN_PREFIX).check(np.asarray(qpos))
     with SceneRecorder(model, path, recording_id=path.stem) as recorder:
         recorder.log_frames(times, qpos)
         if part_poses is not None:
             recorder.log_body_poses(times, *part_poses)
+        recorder.log_body_points(region.head_body, "face_region", region.points_head)
         recorder.log_series("hands_to_face/distance", face.times, face.values)
         recorder.log_reference_line("hands_to_face/epsilon_d", eps_d, times=face.times)
         recorder.log_series("effort/reba", reba.times, reba.values)

@@ -16,6 +16,8 @@ success rates per condition, how well the person stood (the centre of
 mass over the feet), the techniques the subjects used with λ per technique
 and the face touches, and how the variants fared.
 ``hands_to_face.png`` and ``effort.png`` are box plots like Figures 7.2 and 7.3.
+Last, the sensitivity of λ and E to the margins ε_d and ε_e, from the unit
+files' series (:mod:`doffsim.study.sensitivity`, ``sensitivity.png``).
 """
 
 from __future__ import annotations
@@ -27,9 +29,16 @@ from pathlib import Path
 
 import numpy as np
 
+from doffsim.demo.subjects import simulated_subjects
 from doffsim.metrics.balance import BALANCE_MARGIN
 from doffsim.paths import write_atomically, write_text_atomically
 from doffsim.study.rows import StudyRow, first_choice, read_scores
+from doffsim.study.sensitivity import (
+    sensitivity,
+    sensitivity_markdown,
+    sensitivity_plot,
+    unit_rows_with_series,
+)
 from doffsim.study.statistics import compare_paired, holm
 
 #: Thesis Table 7.2: hands-to-face score λ, (mean, std, outliers) per item,
@@ -295,17 +304,25 @@ def box_plot(rows: Sequence[StudyRow], tasks: Sequence[str], metric: str, label:
 
 
 def write_report(out: Path, config) -> Mapping[str, Path]:
-    """Writes ``table.md``, ``hands_to_face.png`` and ``effort.png`` from ``scores.csv``."""
+    """Writes ``table.md``, ``hands_to_face.png``, ``effort.png`` and ``sensitivity.png``.
+
+    The tables and box plots come from ``scores.csv``; the sensitivity to the
+    margins from the unit files' series (:mod:`doffsim.study.sensitivity`).
+    """
     out = Path(out)
     rows = read_scores(out / "scores.csv")
     tasks = list(config.tasks)
+    names = [s.name for s in simulated_subjects(config.subjects, config.seed)]
+    cells = sensitivity(unit_rows_with_series(out, tasks, names), tasks)
     table = out / "table.md"
-    write_text_atomically(table, table_markdown(rows, tasks, config.seed))
+    text = table_markdown(rows, tasks, config.seed)
+    write_text_atomically(table, text + "\n".join(sensitivity_markdown(cells, tasks)))
     return {
         "table": table,
         "hands_to_face": box_plot(rows, tasks, "hands_to_face", METRICS[0][1],
                                   out / "hands_to_face.png"),
         "effort": box_plot(rows, tasks, "effort_reba", METRICS[1][1], out / "effort.png"),
+        "sensitivity": sensitivity_plot(cells, tasks, out / "sensitivity.png"),
     }
 
 

@@ -18,13 +18,14 @@ import json
 import math
 import numbers
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from doffsim.errors import InvalidValueError
 from doffsim.evaluate import choose
+from doffsim.metrics.series import MotionSeries
 from doffsim.paths import read_json, write_text_atomically
 from doffsim.plan.scores import Scores
 from doffsim.stance import Stance, check_stance_region
@@ -42,11 +43,12 @@ COLUMNS = (
 )
 #: Decimals a row keeps of every number.
 DECIMALS = 10
-#: The unit files' layout: 5 keeps typed values with ``lambda_setup``,
+#: The unit files' layout: 6 keeps typed values with ``lambda_setup``,
 #: ``success``, ``com_margin_m``, ``technique``, ``face_touches``,
-#: ``adjustments`` and ``slips`` (an
-#: older doffsim's units, schemas 1 to 4, are computed again).
-UNIT_SCHEMA = 5
+#: ``adjustments`` and ``slips``, and each scored row's per-frame series
+#: (FD measured on surfaces; an older doffsim's units, schemas 1 to 5, are
+#: computed again).
+UNIT_SCHEMA = 6
 #: Row field -> its column, for the numbers and flags (the stance has three).
 _NUMBER_COLUMNS = (("hands_to_face", "lambda"), ("lambda_setup", "lambda_setup"),
                    ("effort_reba", "effort_reba"),
@@ -116,6 +118,9 @@ class StudyRow:
             not stand; ``doffsim.metrics.balance``).
         stance: Where the person stood.
         note: Why a variant has no plan, which segment was planned, ...
+        series: The trial's FD and posture-score series (unit files keep
+            them, ``scores.csv`` does not; not compared between rows), or
+            None where no trial ran or the row came from ``scores.csv``.
     """
 
     task: str
@@ -141,6 +146,7 @@ class StudyRow:
     com_margin: float | None = None
     stance: Stance | None = None
     note: str = ""
+    series: MotionSeries | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.condition, str) or self.condition not in CONDITIONS:
@@ -181,6 +187,9 @@ class StudyRow:
         if self.success and not (self.off_body and self.safe):
             raise InvalidValueError(f"a trial that succeeded took the item off safely; got "
                                     f"off_body={self.off_body}, safe={self.safe}")
+        if self.series is not None and not isinstance(self.series, MotionSeries):
+            raise InvalidValueError(f"series must be a MotionSeries or None; got "
+                                    f"{type(self.series).__name__}")
         if self.stance is not None:
             stance = Stance.parse(self.stance)
             check_stance_region(stance)
@@ -195,7 +204,7 @@ class StudyRow:
             "hands_to_face": scores.hands_to_face, "lambda_setup": trial.lambda_setup,
             "effort_reba": scores.effort_reba, "effort_rula": scores.effort_rula,
             "duration": scores.duration, "off_body": trial.off_body, "safe": trial.safe,
-            "success": trial.success, "com_margin": trial.com_margin}
+            "success": trial.success, "com_margin": trial.com_margin, "series": trial.series}
         if plan is not None:
             values.update(manipulability=plan.manipulability, score=plan.score)
         return cls(task, subject, condition, variant, **values, **other)
@@ -339,8 +348,9 @@ def unit_path(out: Path, task: str, subject: str) -> Path:
 def write_unit(out: Path, task: str, subject: str, rows: Sequence[StudyRow]) -> Path:
     """Writes one unit's rows atomically."""
     path = unit_path(out, task, subject)
+    series = [None if r.series is None else r.series.as_record() for r in rows]
     write_text_atomically(path, json.dumps(
-        {"schema": UNIT_SCHEMA, "rows": [r.as_record() for r in rows]}, indent=1))
+        {"schema": UNIT_SCHEMA, "rows": [r.as_record() for r in rows], "series": series}))
     return path
 
 
@@ -360,14 +370,20 @@ def read_unit(path: Path, task: str | None = None, subject: str | None = None) -
     data = read_json(path, f"unit file {path}")
     rows = data.get("rows") if isinstance(data, dict) else None
     schema = data.get("schema") if isinstance(data, dict) else None
-    if schema in (1, 2):
+    if schema in (1, 2, 3, 4, 5):
         raise InvalidValueError(f"unit file {path} is an older doffsim's (schema {schema}, "
-                                f"without lambda_setup and success; this one writes "
+                                f"without the per-frame series on surfaces; this one writes "
                                 f"{UNIT_SCHEMA})")
-    if schema != UNIT_SCHEMA or not isinstance(rows, list):
+    series = data.get("series") if isinstance(data, dict) else None
+    if (schema != UNIT_SCHEMA or not isinstance(rows, list) or not isinstance(series, list)
+            or len(series) != len(rows)):
         raise InvalidValueError(f"unit file {path} is not a doffsim study unit (schema "
-                                f"{UNIT_SCHEMA}, rows with the columns of scores.csv)")
-    out = [StudyRow.from_record(r, f"unit file {path}, row {k}") for k, r in enumerate(rows)]
+                                f"{UNIT_SCHEMA}, rows with the columns of scores.csv and a "
+                                "series per row)")
+    out = [replace(StudyRow.from_record(r, f"unit file {path}, row {k}"),
+                   series=None if x is None else MotionSeries.from_record(
+                       x, f"unit file {path}, row {k}'s series"))
+           for k, (r, x) in enumerate(zip(rows, series, strict=True))]
     if task is not None and subject is not None:
         check_unit_rows(out, task, subject, f"unit file {path}")
     return out

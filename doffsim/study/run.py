@@ -316,7 +316,7 @@ def _exclusive(out: Path) -> Iterator[None]:
 def _check_outputs(out: Path, config: StudyConfig, video: bool) -> None:
     """Refuses, before any work, an output of the study that is there and not a regular file."""
     files = ["config.json", "scores.csv", "table.md", "hands_to_face.png", "effort.png",
-             "failures.txt"]
+             "sensitivity.png", "failures.txt"]
     if config.record:
         files += [f"{task}.rrd" for task in config.tasks]
     for name in files:

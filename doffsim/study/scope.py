@@ -30,12 +30,14 @@ import numpy as np
 from doffsim import geometry
 from doffsim.context import RunContext, context_or_new
 from doffsim.demo.types import Demonstration
-from doffsim.evaluate import score_motion
+from doffsim.evaluate import measure_and_score_motion
 from doffsim.execute.execution import Execution
 from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.model import build_human
 from doffsim.metrics.balance import BalanceCheck, BodyBalance
+from doffsim.metrics.depth_sensor import DepthSensor
 from doffsim.metrics.scene_metrics import hands_to_face_from_trajectory
+from doffsim.metrics.series import MotionSeries
 from doffsim.plan.scores import Scores
 from doffsim.ppe.state import ON_BODY
 from doffsim.scene.build import BIN_SIZE, PERSON_BIN_CENTRE, ROBOT_BIN_CENTRE
@@ -65,6 +67,8 @@ class TrialScores:
         com_margin: The person's worst centre-of-mass margin over the span
             [m]: how far the COM's floor projection stays inside the feet's
             support polygon (negative: outside; ``doffsim.metrics.balance``).
+        series: The span's FD and posture-score series λ and E sum over
+            (:class:`~doffsim.metrics.series.MotionSeries`).
     """
 
     scores: Scores
@@ -75,6 +79,7 @@ class TrialScores:
     in_bin: bool
     safe: bool
     com_margin: float
+    series: MotionSeries | None = None
 
     @property
     def success(self) -> bool:
@@ -131,20 +136,26 @@ def demonstration_span(demo: Demonstration) -> tuple[int, int]:
 
 
 def score_demonstration(demo: Demonstration, eps_d: float, eps_e: float,
-                        context: RunContext | None = None) -> TrialScores:
-    """An unassisted demonstration over its compared span, in its own scene."""
+                        context: RunContext | None = None, sensor: DepthSensor | None = None,
+                        seed: int = 0) -> TrialScores:
+    """An unassisted demonstration over its compared span, in its own scene.
+
+    ``sensor`` (with the noise ``seed``) measures FD as a depth camera
+    would; None: the exact surfaces.
+    """
     model, handle = context_or_new(context).scene(demo.subject.anthropometry, demo.stance,
                                                   ppe=demo.task)
     first, last = demonstration_span(demo)
     frames = slice(first, last + 1)
-    scores = score_motion(model, handle, np.asarray(demo.times)[frames],
-                          demo.full_qpos()[frames], eps_d, eps_e)
+    scores, series = measure_and_score_motion(model, handle, np.asarray(demo.times)[frames],
+                                              demo.full_qpos()[frames], eps_d, eps_e,
+                                              sensor=sensor, seed=seed)
     worn = demo.ppe_state.get(ON_BODY)
     off = not bool(np.asarray(worn)[-1]) if worn is not None else False
     root = np.asarray(demo.part_poses)[-1, 0, :3, 3]
     margin = person_balance(demo.subject.anthropometry, demo.full_qpos()[frames]).worst_margin
     return TrialScores(scores, None, first, last, off, in_bin(root, person_bin(demo.stance)),
-                       True, margin)
+                       True, margin, series)
 
 
 def execution_span(execution: Execution) -> tuple[int, int]:
@@ -158,18 +169,24 @@ def execution_span(execution: Execution) -> tuple[int, int]:
     return 0, min(last, span.stop - 1)
 
 
-def score_procedure(execution: Execution, eps_d: float, eps_e: float) -> TrialScores:
-    """An assisted execution over its compared span: the person's own steps and the plan."""
+def score_procedure(execution: Execution, eps_d: float, eps_e: float,
+                    sensor: DepthSensor | None = None, seed: int = 0) -> TrialScores:
+    """An assisted execution over its compared span: the person's own steps and the plan.
+
+    ``sensor`` and ``seed`` as :func:`score_demonstration`.
+    """
     first, last = execution_span(execution)
     model, handle = execution.model, execution.handle
     frames = slice(first, last + 1)
-    scores = score_motion(model, handle, execution.times[frames], execution.qpos[frames],
-                          eps_d, eps_e)
+    scores, series = measure_and_score_motion(model, handle, execution.times[frames],
+                                              execution.qpos[frames], eps_d, eps_e,
+                                              sensor=sensor, seed=seed)
     person = execution.person_span  # the person's own steps and set-up
     lambda_setup = 0.0
     if person.stop > 1:
         lambda_setup = hands_to_face_from_trajectory(model, handle, execution.times[person],
-                                                     execution.qpos[person], eps_d=eps_d)
+                                                     execution.qpos[person], eps_d=eps_d,
+                                                     sensor=sensor, seed=seed)
     data = mujoco.MjData(model)
     data.qpos[:] = execution.qpos[-1]
     mujoco.mj_kinematics(model, data)
@@ -177,4 +194,4 @@ def score_procedure(execution: Execution, eps_d: float, eps_e: float) -> TrialSc
     q_person = execution.qpos[frames][:, np.asarray(handle.human.qpos)]
     margin = person_balance(execution.plan.subject.anthropometry, q_person).worst_margin
     return TrialScores(scores, lambda_setup, first, last, execution.off_body,
-                       in_bin(root, robot_bin()), bool(execution.safety.safe), margin)
+                       in_bin(root, robot_bin()), bool(execution.safety.safe), margin, series)

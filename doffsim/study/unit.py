@@ -22,6 +22,7 @@ from doffsim.context import RunContext
 from doffsim.demo.generate import generate_demonstration
 from doffsim.demo.types import Demonstration, Subject
 from doffsim.errors import DoffsimError
+from doffsim.metrics.depth_sensor import depth_sensor
 from doffsim.planner import PlannerSettings, plan_segment
 from doffsim.process.person_steps import PersonSteps, person_steps
 from doffsim.process.processed import ProcessedSegment, process_demonstration
@@ -123,8 +124,10 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
     name = subject.name
     demo = generate_demonstration(task, subject, context=context)
     technique = demo.technique
+    sensor = depth_sensor(config.sensor)
     rows = [StudyRow.scored(task, name, "unassisted", "",
-                            score_demonstration(demo, config.eps_d, config.eps_e, context),
+                            score_demonstration(demo, config.eps_d, config.eps_e, context, sensor,
+                                                config.sensor_seed(task, index, "unassisted")),
                             feasible=True, stance=demo.stance, technique=technique,
                             **demonstration_events(demo)._asdict())]
     variants = tuple(v for v in ("transfer", "support")
@@ -174,7 +177,8 @@ def run_unit(config: StudyConfig, task: str, index: int, recordings: Path | None
                                  note=notes.get(variant, "no plan")))
         else:
             plan, execution = best[variant]
-            trial = score_procedure(execution, config.eps_d, config.eps_e)
+            trial = score_procedure(execution, config.eps_d, config.eps_e, sensor,
+                                    config.sensor_seed(task, index, condition))
             rows.append(StudyRow.scored(
                 task, name, condition, variant, trial, plan.scores, feasible=plan.feasible,
                 robot_penetration=execution.robot_penetration, stance=plan.stance,

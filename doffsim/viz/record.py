@@ -684,6 +684,34 @@ class SceneRecorder:
         self._markers.append(name)
         return path
 
+    def log_body_points(self, body: int, name: str, points_body: np.ndarray,
+                        rgba: Sequence[float] = (0.85, 0.1, 0.1, 1.0),
+                        radius: float = 0.0012) -> str:
+        """Logs points fixed to a body (static, in the body's frame), e.g. the face region.
+
+        They move with the body: the entity sits below the body's entity.
+
+        Args:
+            body: The body id.
+            name: The entity's name below the body's.
+            points_body: Points in the body's frame [m], (n, 3).
+            rgba: Their colour.
+            radius: Their radius [m].
+
+        Returns:
+            The entity path.
+        """
+        self._check_open()
+        name = _check_name(name, "points")
+        if body not in self.body_paths:
+            raise InvalidValueError(f"body {body!r} is not a body of the recorded scene")
+        p = _check_array(points_body, f"points {name!r}", (None, 3))
+        path = f"{self.body_paths[body]}/{rr.escape_entity_path_part(name)}"
+        self.recording.log(path, rr.Points3D(p, radii=radius,
+                                             colors=_rgba8(np.asarray(rgba, float))),
+                           static=True)
+        return path
+
     def log_stance(
         self, stance: Stance | str | tuple[float, float, float], *, arrow_length: float = 0.4
     ) -> str:
