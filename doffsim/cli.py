@@ -310,7 +310,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     if failures.exists():
         print(f"some units failed: see {failures}")
     print(f"wrote {scores}, {out / 'table.md'}, {out / 'hands_to_face.png'}, "
-          f"{out / 'effort.png'}" + ("" if args.no_record else ", one .rrd per item")
+          f"{out / 'effort.png'}, {out / 'sensitivity.png'}"
+          + ("" if args.no_record else ", one .rrd per item")
           + (f", {out / 'videos'}/<item>.mp4" if args.video else ""))
     return 1 if failures.exists() else 0
 

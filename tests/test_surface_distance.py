@@ -152,3 +152,31 @@ def test_lambda_is_continuous_in_the_hand_position(scene):
     lam = np.array([hands_to_face_score(np.full(31, d), 0.1) for d in fd])
     assert (np.abs(np.diff(lam)) <= 31 * moved + 1e-9).all()
     assert lam[0] == 0.0 or lam[-1] == 0.0
+
+
+def test_pruned_distance_equals_every_point_measured(scene):
+    """The cells' pruning skips no nearest point: against every face point measured
+    against both hand boxes (1e-12 m), over 150 random arm poses, near and far."""
+    model, handle = scene
+    region = sample_face_region(model, handle)
+    rng = np.random.default_rng(7)
+    q = np.tile(np.array(handle.home_qpos), (150, 1))
+    for side in ("left", "right"):
+        for name, (lo, hi) in {"shoulder_flexion": (0, 150), "shoulder_abduction": (-40, 60),
+                               "shoulder_rotation": (-30, 90), "elbow_flexion": (0, 150),
+                               "wrist_flexion": (-60, 60)}.items():
+            addr = handle.human.qpos[handle.human.joint_names.index(f"{side}_{name}")]
+            q[:, addr] = np.radians(rng.uniform(lo, hi, size=150))
+    fast = face_surface_distances(model, region, q)
+    data = mujoco.MjData(model)
+    brute = []
+    for row in q:
+        data.qpos[:] = row
+        mujoco.mj_kinematics(model, data)
+        R = data.xmat[region.head_body].reshape(3, 3)
+        world = region.points_head @ R.T + data.xpos[region.head_body]
+        brute.append(min(point_geom_distances(world, model.geom_type[g], model.geom_size[g],
+                                              data.geom_xpos[g], data.geom_xmat[g]).min()
+                         for g in region.hand_geoms))
+    np.testing.assert_allclose(fast, brute, rtol=0, atol=1e-12)
+    assert (fast < 0.1).any() and (fast > 0.3).any()

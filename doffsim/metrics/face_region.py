@@ -32,6 +32,7 @@ is at most the sampling's, half a grid diagonal (2.1 mm at 3 mm spacing).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import mujoco
@@ -39,7 +40,11 @@ import numpy as np
 
 from doffsim.errors import InvalidValueError
 from doffsim.human import names
-from doffsim.metrics.surface_distance import EXACT_GEOM_TYPES, point_geom_distances
+from doffsim.metrics.surface_distance import (
+    EXACT_GEOM_TYPES,
+    local_geom_distances,
+    point_geom_distances,
+)
 from doffsim.validation import real_array, require
 
 #: Grid spacing of the face region's sampling [m] (a doffsim choice: finer
@@ -216,15 +221,37 @@ def _proud_points(model: mujoco.MjModel, head_geoms: tuple[int, ...],
     return np.unique(out, axis=0) if len(out) else np.empty((0, 3))
 
 
+#: Edge of the cells the face points are grouped in for the distance's pruning [m].
+_CELL = 0.02
+
+
+def _cells(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Groups points in cubes of :data:`_CELL`: the order, cell starts, centres and radii."""
+    keys = np.floor(points / _CELL).astype(np.int64)
+    order = np.lexsort(keys.T[::-1])
+    sorted_keys = keys[order]
+    new = np.ones(len(order), bool)
+    new[1:] = (sorted_keys[1:] != sorted_keys[:-1]).any(axis=1)
+    starts = np.append(np.flatnonzero(new), len(order))
+    centres = np.array([points[order[a:b]].mean(axis=0) for a, b in itertools.pairwise(starts)])
+    radii = np.array([np.linalg.norm(points[order[a:b]] - c, axis=1).max()
+                      for a, b, c in zip(starts[:-1], starts[1:], centres, strict=True)])
+    return order, starts, centres, radii
+
+
 def face_surface_distances(model: mujoco.MjModel, region: FaceRegion,
-                           qpos: object, chunk: int = 64) -> np.ndarray:
+                           qpos: object) -> np.ndarray:
     """FD of each configuration: the smallest face-point to hand-surface distance [m].
+
+    Exact: the points are grouped in 2 cm cells, and a signed distance is
+    1-Lipschitz, so a cell whose centre is further from a hand than the
+    nearest cell's centre plus both cells' radii holds no nearest point and
+    is skipped; the rest are measured point by point, in the head's frame.
 
     Args:
         model: The scene the region was sampled in.
         region: Its :class:`FaceRegion`.
         qpos: Scene configurations (m, nq).
-        chunk: Frames evaluated together (memory: chunk × points × 3 floats).
 
     Returns:
         Signed distances [m], (m,): negative where a hand is inside the face.
@@ -237,23 +264,42 @@ def face_surface_distances(model: mujoco.MjModel, region: FaceRegion,
     data = mujoco.MjData(model)
     m = q.shape[0]
     geoms = np.asarray(region.hand_geoms)
+    # Each hand geom's pose in the head's frame, per frame.
     head_x, head_R = np.empty((m, 3)), np.empty((m, 3, 3))
-    geom_x, geom_R = np.empty((len(geoms), m, 3)), np.empty((len(geoms), m, 3, 3))
+    world_x, world_R = np.empty((m, len(geoms), 3)), np.empty((m, len(geoms), 3, 3))
     for i, row in enumerate(q):
         data.qpos[:] = row
         mujoco.mj_kinematics(model, data)
         head_x[i] = data.xpos[region.head_body]
         head_R[i] = data.xmat[region.head_body].reshape(3, 3)
-        geom_x[:, i] = data.geom_xpos[geoms]
-        geom_R[:, i] = data.geom_xmat[geoms].reshape(-1, 3, 3)
-    out = np.empty(m)
-    for start in range(0, m, chunk):
-        sl = slice(start, min(start + chunk, m))
-        world = np.einsum("mij,nj->mni", head_R[sl], region.points_head) + head_x[sl, None, :]
-        best = np.full(world.shape[:2], np.inf)
-        for k, g in enumerate(geoms):
-            d = point_geom_distances(world, int(model.geom_type[g]), model.geom_size[g],
-                                     geom_x[k, sl], geom_R[k, sl])
-            np.minimum(best, d, out=best)
-        out[sl] = best.min(axis=1)
+        world_x[i], world_R[i] = data.geom_xpos[geoms], data.geom_xmat[geoms].reshape(-1, 3, 3)
+    geom_x = np.einsum("mgj,mji->gmi", world_x - head_x[:, None, :], head_R)
+    geom_R = np.einsum("mji,mgjk->gmik", head_R, world_R)
+    order, starts, centres, radii = _cells(region.points_head)
+    sizes = [model.geom_size[g] for g in geoms]
+    kinds = [int(model.geom_type[g]) for g in geoms]
+    centre_d = np.stack([point_geom_distances(np.broadcast_to(centres, (m, *centres.shape)),
+                                              kinds[k], sizes[k], geom_x[k], geom_R[k])
+                         for k in range(len(geoms))])  # (geoms, m, cells)
+    bound = (centre_d + radii).min(axis=(0, 2))  # no frame's FD exceeds it
+    near = centre_d - radii <= bound[None, :, None]
+    out = np.full(m, np.inf)
+    points = region.points_head[order]
+    counts = np.diff(starts)
+    for k in range(len(geoms)):
+        frame, cell = np.nonzero(near[k])
+        # Every (frame, point) pair of the cells kept: the points of each cell in turn.
+        n = counts[cell]
+        pair_frame = np.repeat(frame, n)
+        first = np.repeat(starts[cell] - np.cumsum(n) + n, n)
+        pair_point = first + np.arange(n.sum())
+        if pair_frame.size == 0:
+            continue
+        local = np.einsum("pij,pi->pj", geom_R[k, pair_frame],
+                          points[pair_point] - geom_x[k, pair_frame])
+        d = local_geom_distances(local, kinds[k], sizes[k])
+        # pair_frame ascends (np.nonzero's row order): one segment per frame.
+        seg = np.flatnonzero(np.r_[True, pair_frame[1:] != pair_frame[:-1]])
+        frames = pair_frame[seg]
+        out[frames] = np.minimum(out[frames], np.minimum.reduceat(d, seg))
     return out

@@ -88,19 +88,26 @@ def point_geom_distances(points: object, geom_type: int, size: object, xpos: obj
     if s.size != 3 or (s[: {"sphere": 1, "capsule": 2, "cylinder": 2, "box": 3}[
             EXACT_GEOM_TYPES[kind]]] <= 0).any():
         raise InvalidValueError(f"size must be the geom's 3 sizes, > 0 where used [m]; got {s}")
-    local = _local(p, x, R)
-    name = EXACT_GEOM_TYPES[kind]
+    d = local_geom_distances(_local(p, x, R), kind, s)
+    return d[0] if single else d
+
+
+def local_geom_distances(local: np.ndarray, geom_type: int, size: np.ndarray) -> np.ndarray:
+    """Signed distances of points given in the geom's own frame [m], (..., 3) -> (...).
+
+    The unchecked core of :func:`point_geom_distances`, for callers that have
+    checked their inputs and moved the points into the geom's frame.
+    """
+    name = EXACT_GEOM_TYPES[int(geom_type)]
+    s = size
     if name == "sphere":
-        d = np.linalg.norm(local, axis=-1) - s[0]
-    elif name == "capsule":
-        axis = np.clip(local[..., 2], -s[1], s[1])
+        return np.linalg.norm(local, axis=-1) - s[0]
+    if name == "capsule":
         off = local.copy()
-        off[..., 2] -= axis
-        d = np.linalg.norm(off, axis=-1) - s[0]
-    elif name == "cylinder":
+        off[..., 2] -= np.clip(local[..., 2], -s[1], s[1])
+        return np.linalg.norm(off, axis=-1) - s[0]
+    if name == "cylinder":
         radial = np.linalg.norm(local[..., :2], axis=-1) - s[0]
         height = np.abs(local[..., 2]) - s[1]
-        d = _box_2d_or_3d(np.stack([radial, height], axis=-1))
-    else:
-        d = _box_2d_or_3d(np.abs(local) - s)
-    return d[0] if single else d
+        return _box_2d_or_3d(np.stack([radial, height], axis=-1))
+    return _box_2d_or_3d(np.abs(local) - s[:3])

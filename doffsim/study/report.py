@@ -316,7 +316,7 @@ def write_report(out: Path, config) -> Mapping[str, Path]:
     cells = sensitivity(unit_rows_with_series(out, tasks, names), tasks)
     table = out / "table.md"
     text = table_markdown(rows, tasks, config.seed)
-    write_text_atomically(table, text + "\n".join(sensitivity_markdown(cells, tasks)))
+    write_text_atomically(table, text + "\n" + "\n".join(sensitivity_markdown(cells, tasks)))
     return {
         "table": table,
         "hands_to_face": box_plot(rows, tasks, "hands_to_face", METRICS[0][1],
