@@ -33,7 +33,8 @@ is at most the sampling's, half a grid diagonal (2.1 mm at 3 mm spacing).
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -67,6 +68,33 @@ EAR_HALF_SIZE = (0.02, 0.032)
 _RAY_START = 0.35
 
 
+#: Edge of the cells the face points are grouped in for the distance's pruning [m].
+_CELL = 0.02
+
+
+class _Cells(NamedTuple):
+    """Points grouped in cubes: ``points[order][starts[c]:starts[c + 1]]`` is cell c."""
+
+    order: np.ndarray
+    starts: np.ndarray
+    centres: np.ndarray
+    radii: np.ndarray
+
+
+def _cells(points: np.ndarray) -> _Cells:
+    """Groups points in cubes of :data:`_CELL`: the order, cell starts, centres and radii."""
+    keys = np.floor(points / _CELL).astype(np.int64)
+    order = np.lexsort(keys.T[::-1])
+    sorted_keys = keys[order]
+    new = np.ones(len(order), bool)
+    new[1:] = (sorted_keys[1:] != sorted_keys[:-1]).any(axis=1)
+    starts = np.append(np.flatnonzero(new), len(order))
+    centres = np.array([points[order[a:b]].mean(axis=0) for a, b in itertools.pairwise(starts)])
+    radii = np.array([np.linalg.norm(points[order[a:b]] - c, axis=1).max()
+                      for a, b, c in zip(starts[:-1], starts[1:], centres, strict=True)])
+    return _Cells(order, starts, centres, radii)
+
+
 @dataclass(frozen=True)
 class FaceRegion:
     """The face region's surface, sampled, and the hands measured against it.
@@ -84,6 +112,8 @@ class FaceRegion:
             surface point inside one is on the face region.
         added: How many of the last points are landmarks and the lips'
             line that stand proud of the head's geoms (the rest lie on them).
+        cells: The points grouped in cubes of :data:`_CELL` for the
+            distance's pruning (derived from ``points_head`` when made).
     """
 
     points_head: np.ndarray
@@ -93,13 +123,22 @@ class FaceRegion:
     hand_geoms: tuple[int, ...]
     boxes_head: np.ndarray
     added: int = 0
+    cells: _Cells = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "cells", _cells(np.asarray(self.points_head, dtype=float)))
 
     def contains(self, points_head: object) -> np.ndarray:
         """Whether points in the head frame [m] (n, 3) lie within a patch's bounds, (n,)."""
         p = real_array("points_head", points_head, "an array (n, 3) of points [m]")
-        lo, hi = self.boxes_head[:, 0], self.boxes_head[:, 1]
-        inside = (p[:, None, :] >= lo[None]) & (p[:, None, :] <= hi[None])
-        return inside.all(axis=2).any(axis=1)
+        return _inside(self.boxes_head, p)
+
+
+def _inside(boxes: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Whether points (n, 3) lie within any of the boxes (k, 2, 3), (n,)."""
+    lo, hi = boxes[:, 0], boxes[:, 1]
+    inside = (points[:, None, :] >= lo[None]) & (points[:, None, :] <= hi[None])
+    return inside.all(axis=2).any(axis=1)
 
 
 def _collision_geoms(model: mujoco.MjModel, body: int) -> tuple[int, ...]:
@@ -191,8 +230,7 @@ def sample_face_region(model: mujoco.MjModel, handle: object,
     boxes_head = np.array(boxes, dtype=float)
     points = np.concatenate(patches)
     points = points[np.isfinite(points).all(axis=1)]
-    region = FaceRegion(points, float(spacing), head, head_geoms, hand_geoms, boxes_head)
-    points = points[region.contains(points)]
+    points = points[_inside(boxes_head, points)]
     if points.shape[0] == 0:
         raise InvalidValueError("the face region's rays hit none of the head's geoms")
     proud = _proud_points(model, head_geoms, site, spacing)
@@ -219,24 +257,6 @@ def _proud_points(model: mujoco.MjModel, head_geoms: tuple[int, ...],
                                                        model.geom_size[g], pos, mat))
     out = candidates[depth > 0.0]
     return np.unique(out, axis=0) if len(out) else np.empty((0, 3))
-
-
-#: Edge of the cells the face points are grouped in for the distance's pruning [m].
-_CELL = 0.02
-
-
-def _cells(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Groups points in cubes of :data:`_CELL`: the order, cell starts, centres and radii."""
-    keys = np.floor(points / _CELL).astype(np.int64)
-    order = np.lexsort(keys.T[::-1])
-    sorted_keys = keys[order]
-    new = np.ones(len(order), bool)
-    new[1:] = (sorted_keys[1:] != sorted_keys[:-1]).any(axis=1)
-    starts = np.append(np.flatnonzero(new), len(order))
-    centres = np.array([points[order[a:b]].mean(axis=0) for a, b in itertools.pairwise(starts)])
-    radii = np.array([np.linalg.norm(points[order[a:b]] - c, axis=1).max()
-                      for a, b, c in zip(starts[:-1], starts[1:], centres, strict=True)])
-    return order, starts, centres, radii
 
 
 def face_surface_distances(model: mujoco.MjModel, region: FaceRegion,
@@ -275,7 +295,7 @@ def face_surface_distances(model: mujoco.MjModel, region: FaceRegion,
         world_x[i], world_R[i] = data.geom_xpos[geoms], data.geom_xmat[geoms].reshape(-1, 3, 3)
     geom_x = np.einsum("mgj,mji->gmi", world_x - head_x[:, None, :], head_R)
     geom_R = np.einsum("mji,mgjk->gmik", head_R, world_R)
-    order, starts, centres, radii = _cells(region.points_head)
+    order, starts, centres, radii = region.cells
     sizes = [model.geom_size[g] for g in geoms]
     kinds = [int(model.geom_type[g]) for g in geoms]
     centre_d = np.stack([point_geom_distances(np.broadcast_to(centres, (m, *centres.shape)),

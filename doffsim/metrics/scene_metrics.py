@@ -47,7 +47,7 @@ from doffsim.ergonomics.posture import PostureExtractor, _scene_qpos
 from doffsim.errors import InvalidValueError, unknown_name
 from doffsim.metrics.depth_sensor import DepthSensor, sensed_face_distances
 from doffsim.metrics.effort import DEFAULT_EPS_E, EFFORT_RATE_HZ, effort_score
-from doffsim.metrics.face_region import face_surface_distances, sample_face_region
+from doffsim.metrics.face_region import FaceRegion, face_surface_distances, sample_face_region
 from doffsim.metrics.hands_to_face import (
     DEFAULT_EPS_D,
     HANDS_TO_FACE_RATE_HZ,
@@ -111,6 +111,7 @@ def hands_to_face_series(
     rate_hz: float = HANDS_TO_FACE_RATE_HZ,
     sensor: DepthSensor | None = None,
     seed: int = 0,
+    region: FaceRegion | None = None,
 ) -> UniformSeries:
     """The face distance FD of a trajectory, per frame at ``rate_hz`` (eq. 4.1).
 
@@ -122,6 +123,8 @@ def hands_to_face_series(
         rate_hz: Frame rate [Hz] (the thesis: 30).
         sensor: A depth camera measuring FD, or None for the exact surfaces.
         seed: The sensor's noise seed.
+        region: The scene's face region (:func:`sample_face_region`), if the
+            caller has it; None: sampled here.
 
     Returns:
         ``(times, distances)``: frame times [s] (m,) from ``times[0]`` and the
@@ -133,7 +136,8 @@ def hands_to_face_series(
             wrong shape, or a bad rate.
     """
     series = _trajectory(model, handle, times, qpos, rate_hz)
-    region = sample_face_region(model, handle)
+    if region is None:
+        region = sample_face_region(model, handle)
     if sensor is None:
         return UniformSeries(series.times, face_surface_distances(model, region, series.values))
     sensed = sensed_face_distances(model, handle, region, series.values, sensor,

@@ -81,13 +81,10 @@ class MotionSeries:
         for name in ("reba", "rula"):
             v = getattr(self, name)
             record[name] = v.astype(int).tolist() if (v == np.round(v)).all() else v.tolist()
-        runs: list[list] = []
-        for dt in self.effort_dt.tolist():
-            if runs and runs[-1][0] == dt:
-                runs[-1][1] += 1
-            else:
-                runs.append([dt, 1])
-        record["effort_dt"] = runs
+        dt = self.effort_dt
+        starts = np.flatnonzero(np.r_[True, dt[1:] != dt[:-1]])
+        counts = np.diff(np.r_[starts, dt.size])
+        record["effort_dt"] = [[float(dt[a]), int(n)] for a, n in zip(starts, counts, strict=True)]
         return record
 
     @classmethod
@@ -106,8 +103,7 @@ class MotionSeries:
                     isinstance(r, list) and len(r) == 2 and isinstance(r[1], int) and r[1] > 0
                     for r in runs):
                 raise InvalidValueError("effort_dt must be runs [duration, count >= 1]")
-            dt = np.concatenate([np.full(count, value, dtype=float) for value, count in runs]
-                                or [np.empty(0)])
+            dt = np.repeat(np.array([v for v, _ in runs], dtype=float), [n for _, n in runs])
             arrays = {name: np.asarray(record[name], dtype=float)
                       for name in ("face_distance", "reba", "rula")}
             return cls(**arrays, effort_dt=dt)

@@ -48,8 +48,8 @@ def record_condition(path: Path, model, handle, times, qpos, *, eps_d: float,
         part_poses: ``(body ids, (n, k, 4, 4))`` world poses of PPE parts
             that ``qpos`` does not place (a demonstration's), or None.
     """
-    face = hands_to_face_series(model, handle, times, qpos)
     region = sample_face_region(model, handle)
+    face = hands_to_face_series(model, handle, times, qpos, region=region)
     reba = effort_series(model, handle, times, qpos, "reba")
     balance = BodyBalance(model, prefix=HUMAN_PREFIX).check(np.asarray(qpos))
     with SceneRecorder(model, path, recording_id=path.stem) as recorder:

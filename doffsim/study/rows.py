@@ -348,7 +348,9 @@ def unit_path(out: Path, task: str, subject: str) -> Path:
 def write_unit(out: Path, task: str, subject: str, rows: Sequence[StudyRow]) -> Path:
     """Writes one unit's rows atomically."""
     path = unit_path(out, task, subject)
-    series = [None if r.series is None else r.series.as_record() for r in rows]
+    # The compared row's series is its variant row's: kept once, linked again on reading.
+    series = [None if r.series is None or r.condition == "assisted" else r.series.as_record()
+              for r in rows]
     write_text_atomically(path, json.dumps(
         {"schema": UNIT_SCHEMA, "rows": [r.as_record() for r in rows], "series": series}))
     return path
@@ -384,6 +386,9 @@ def read_unit(path: Path, task: str | None = None, subject: str | None = None) -
                    series=None if x is None else MotionSeries.from_record(
                        x, f"unit file {path}, row {k}'s series"))
            for k, (r, x) in enumerate(zip(rows, series, strict=True))]
+    by_variant = {r.variant: r.series for r in out if r.condition.startswith("assisted_")}
+    out = [replace(r, series=by_variant.get(r.variant)) if r.condition == "assisted" else r
+           for r in out]
     if task is not None and subject is not None:
         check_unit_rows(out, task, subject, f"unit file {path}")
     return out

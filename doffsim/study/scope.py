@@ -36,6 +36,7 @@ from doffsim.human.anthropometry import Anthropometry
 from doffsim.human.model import build_human
 from doffsim.metrics.balance import BalanceCheck, BodyBalance
 from doffsim.metrics.depth_sensor import DepthSensor
+from doffsim.metrics.hands_to_face import HANDS_TO_FACE_RATE_HZ, hands_to_face_score
 from doffsim.metrics.scene_metrics import hands_to_face_from_trajectory
 from doffsim.metrics.series import MotionSeries
 from doffsim.plan.scores import Scores
@@ -184,9 +185,16 @@ def score_procedure(execution: Execution, eps_d: float, eps_e: float,
     person = execution.person_span  # the person's own steps and set-up
     lambda_setup = 0.0
     if person.stop > 1:
-        lambda_setup = hands_to_face_from_trajectory(model, handle, execution.times[person],
-                                                     execution.qpos[person], eps_d=eps_d,
-                                                     sensor=sensor, seed=seed)
+        # The span's FD frames up to the person's last: the same 30 Hz samples
+        # (resample_uniform's count) as λ, so the part is read off, not measured again.
+        t = execution.times
+        if person.stop - 1 <= last:
+            k = int(np.floor((t[person.stop - 1] - t[first]) * HANDS_TO_FACE_RATE_HZ + 1e-9)) + 1
+            lambda_setup = hands_to_face_score(series.face_distance[:k], eps_d)
+        else:
+            lambda_setup = hands_to_face_from_trajectory(model, handle, t[person],
+                                                         execution.qpos[person], eps_d=eps_d,
+                                                         sensor=sensor, seed=seed)
     data = mujoco.MjData(model)
     data.qpos[:] = execution.qpos[-1]
     mujoco.mj_kinematics(model, data)
